@@ -1,0 +1,86 @@
+"""The ``conbots`` command: a thin typer app.
+
+Each subcommand lives in ``conbots_cli.commands.<name>`` and only parses flags, validates the
+config, shows progress and calls a stage function. Errors a user can cause surface as one line on
+stderr and exit code 2 (see :mod:`conbots_cli.errors`).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+
+from . import __version__
+from .errors import ConbotsError
+
+app = typer.Typer(
+    name="conbots",
+    help=(
+        "Virtual AI teachers of fine motor skills: import teacher–learner recordings, train a GAIL "
+        "teacher, train A2C learners with and without it, evaluate them on tasks (FC, WESL, plugins) "
+        "and test the paper's hypotheses."
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+error_console = Console(stderr=True, highlight=False, soft_wrap=True)
+
+
+def _version_callback(value: bool) -> None:
+    if value:
+        typer.echo(f"conbots {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(
+        False, "--version", callback=_version_callback, is_eager=True, help="Print the version and exit."
+    ),
+) -> None:
+    """Virtual AI teachers of fine motor skills."""
+
+
+# Each module registers its commands on `app`; the list is explicit so a missing module is an error.
+from .commands import tasks as _tasks  # noqa: E402
+
+for _module in (_tasks,):
+    _module.register(app)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the console script: run the app, turn user errors into one line and exit 2."""
+    try:
+        app(args=argv, standalone_mode=False)
+    except ConbotsError as exc:
+        error_console.print(f"[bold red]error:[/] {escape(str(exc))}")
+        return exc.exit_code
+    except typer.Exit as exc:
+        return exc.exit_code
+    except typer.Abort:
+        error_console.print("[bold red]aborted[/]")
+        return 130
+    except KeyboardInterrupt:
+        error_console.print("[bold red]interrupted[/]: finished work is kept; rerun the command to resume")
+        return 130
+    except Exception as exc:  # click usage errors
+        import click
+
+        if isinstance(exc, click.exceptions.UsageError):
+            exc.show()
+            return 2
+        if isinstance(exc, click.exceptions.ClickException):
+            exc.show()
+            return exc.exit_code
+        raise
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

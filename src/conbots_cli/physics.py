@@ -1,0 +1,347 @@
+"""The teacher–learner board: the one place where the dynamics live.
+
+Everything here is a pure function on batched arrays: positions, targets, actions and forces are
+``(n, 2)`` float arrays in board units (the board is 60 × 60, origin in a corner), so one code path
+serves a single gymnasium environment (``n = 1``) and a batch of hundreds of evaluation episodes.
+Random draws take an explicit :class:`numpy.random.Generator`.
+
+The rules follow ``docs/dynamics.md`` (the project's copy of the reference dynamics):
+
+* teacher Υ and learner Λ are clipped to [3, 57] and rounded to 2 decimals after every update;
+  the target Ψ and the learner's noisy view Ψ̃ to [4, 56], rounded to 2 decimals;
+* actions live in Box(−2, 2, (2,)), in board units per step;
+* the spring: F_T = k_T·(Λ − Υ)/100 on the teacher, F_L = k_L·(Υ − Λ)/100 on the learner, from the
+  positions before the move; Υ ← Υ + F_T + a_T and Λ ← Λ + (F_L + a_L)·c;
+* learner reward: 1/d + 15·[d < 1.5] with d = ‖Ψ̃ − Λ‖ (+ 50‖F_L‖ when connected).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+BOARD_SIZE: float = 60.0
+"""Side of the square board, in board units."""
+BOARD_CENTRE: tuple[float, float] = (30.0, 30.0)
+AGENT_LOW, AGENT_HIGH = 3.0, 57.0
+"""Teacher and learner are kept inside [3, 57] on each axis (a padding of 3 units)."""
+TARGET_LOW, TARGET_HIGH = 4.0, 56.0
+"""The target and its noisy view are kept inside [4, 56] on each axis."""
+ACTION_LIMIT: float = 2.0
+"""Actions of teacher and learner are clipped to [−2, 2] board units per step on each axis."""
+DECIMALS: int = 2
+FC_EPISODE_STEPS: int = 250
+RESET_TARGET: tuple[float, float] = (31.0, 30.0)
+"""Where the FC target stands at reset (before the first step)."""
+
+REACH_RADIUS: float = 1.5
+REACH_BONUS: float = 15.0
+FORCE_PENALTY: float = 50.0
+MIN_DISTANCE: float = 1e-12
+STIFFNESS_SCALE: float = 100.0
+"""Stiffness values are divided by this on the position difference (180 N/m → 1.8 → 0.018/unit)."""
+
+
+@dataclass(frozen=True)
+class Stiffness:
+    """Spring stiffness on each end of the virtual spring, in the paper's N/m divided by 100.
+
+    ``teacher`` acts on the teacher (pulls it toward the learner), ``learner`` on the learner.
+    """
+
+    teacher: float
+    learner: float
+
+
+MODALITIES: dict[str, Stiffness] = {
+    "HH": Stiffness(teacher=1.8, learner=1.8),
+    "LL": Stiffness(teacher=0.6, learner=0.6),
+    "HL": Stiffness(teacher=1.8, learner=0.6),
+    "LH": Stiffness(teacher=0.6, learner=1.8),
+}
+"""Modality name → stiffness pair. Convention of the published archives: the first letter is the
+stiffness on the teacher, the second on the learner (``LH``: weak on the teacher, strong on the
+learner). The paper's Table 1 prints the columns in the other order."""
+
+NoiseKind = Literal["normal", "uniform", "uniform-redraw", "none"]
+NOISE_KINDS: tuple[str, ...] = ("normal", "uniform", "uniform-redraw", "none")
+DEFAULT_NOISE_LEVEL: dict[str, float] = {
+    "normal": 16.0,
+    "uniform": 4.0,
+    "uniform-redraw": 4.0,
+    "none": 0.0,
+}
+REDRAW_RADIUS_RANGE: tuple[int, int] = (4, 17)
+"""``uniform-redraw`` draws a whole radius in 4..17 (inclusive) at every step."""
+
+
+def resolve_stiffness(
+    modality: str | None = None, stiffness: tuple[float, float] | Stiffness | None = None
+) -> Stiffness:
+    """The stiffness pair of a modality name (case-insensitive) or of explicit values.
+
+    Explicit ``stiffness`` (teacher, learner) wins over ``modality``; with neither, ``LH`` (the
+    paper's main experiment). Raises ``ValueError`` naming the value for an unknown modality or a
+    negative stiffness.
+    """
+    if stiffness is not None:
+        pair = stiffness if isinstance(stiffness, Stiffness) else Stiffness(*map(float, stiffness))
+        if pair.teacher < 0 or pair.learner < 0 or not np.isfinite([pair.teacher, pair.learner]).all():
+            raise ValueError(f"stiffness {stiffness!r}: expected two finite values >= 0")
+        return pair
+    name = (modality or "LH").upper()
+    if name not in MODALITIES:
+        raise ValueError(f"modality {modality!r}: expected one of {', '.join(MODALITIES)}")
+    return MODALITIES[name]
+
+
+def clip_round_agents(positions: FloatArray) -> FloatArray:
+    """Clip teacher or learner positions ``(n, 2)`` to [3, 57] and round to 2 decimals."""
+    return np.round(np.clip(positions, AGENT_LOW, AGENT_HIGH), DECIMALS)
+
+
+def clip_round_targets(positions: FloatArray) -> FloatArray:
+    """Clip target or noisy-target positions ``(n, 2)`` to [4, 56] and round to 2 decimals."""
+    return np.round(np.clip(positions, TARGET_LOW, TARGET_HIGH), DECIMALS)
+
+
+def clip_actions(actions: FloatArray) -> FloatArray:
+    """Clip actions ``(n, 2)`` (board units per step) to the action box [−2, 2]."""
+    return np.clip(np.asarray(actions, dtype=np.float64), -ACTION_LIMIT, ACTION_LIMIT)
+
+
+def fc_target(step: NDArray | int, offset: NDArray | float = 3.0) -> FloatArray:
+    """The follow-the-cursor target at step counter ``step`` (1 after the first step).
+
+    ``step`` and ``offset`` broadcast against each other; the result has their broadcast shape
+    plus a trailing axis of 2 (x, y) in board units, *before* clipping to the target range.
+    φ = s/30 + α; x and y are sums of four sines around the centre (30, 30).
+    """
+    phi = np.asarray(step, dtype=np.float64) / 30.0 + np.asarray(offset, dtype=np.float64)
+    x = (
+        3.0 * np.sin(1.8 * phi)
+        + 3.4 * np.sin(1.8 * phi)
+        + 2.5 * np.sin(1.82 * phi)
+        + 4.3 * np.sin(2.34 * phi)
+        + 30.0
+    )
+    y = (
+        3.0 * np.sin(1.1 * phi)
+        + 3.2 * np.sin(3.6 * phi)
+        + 3.8 * np.sin(2.5 * phi)
+        + 4.8 * np.sin(1.48 * phi)
+        + 30.0
+    )
+    return np.stack([x, y], axis=-1)
+
+
+def fc_episode(offset: float = 3.0, steps: int = FC_EPISODE_STEPS) -> FloatArray:
+    """One FC target episode ``(steps, 2)``: row t is the target shown at step t + 1.
+
+    Row 0 is the reset target (31, 30); row t ≥ 1 is Ψ(t) for the given offset, clipped and rounded
+    like every target.
+    """
+    rows = np.empty((steps, 2))
+    rows[0] = RESET_TARGET
+    if steps > 1:
+        rows[1:] = fc_target(np.arange(1, steps), offset)
+    return clip_round_targets(rows)
+
+
+def spring_forces(
+    teacher: FloatArray, learner: FloatArray, stiffness: Stiffness, connected: bool = True
+) -> tuple[FloatArray, FloatArray]:
+    """Spring forces ``(F_T, F_L)``, each ``(n, 2)`` in board units per step.
+
+    F_T = k_T·(Λ − Υ)/100 acts on the teacher, F_L = k_L·(Υ − Λ)/100 on the learner; both are zero
+    when not connected.
+    """
+    if not connected:
+        zeros = np.zeros_like(np.asarray(teacher, dtype=np.float64))
+        return zeros, zeros.copy()
+    diff = np.asarray(learner, dtype=np.float64) - np.asarray(teacher, dtype=np.float64)
+    return stiffness.teacher * diff / STIFFNESS_SCALE, -stiffness.learner * diff / STIFFNESS_SCALE
+
+
+def move_pair(
+    teacher: FloatArray,
+    learner: FloatArray,
+    teacher_action: FloatArray,
+    learner_action: FloatArray,
+    stiffness: Stiffness,
+    connected: bool = True,
+    step_scale: float = 1.0,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """One move of the coupled pair.
+
+    Actions are clipped to the action box first. Returns ``(teacher', learner', F_L)``: the new
+    positions ``(n, 2)`` clipped to [3, 57] and rounded, and the spring force ``(n, 2)`` that acted
+    on the learner (zero when not connected). ``step_scale`` is the learner's mitigation factor c.
+    """
+    a_t = clip_actions(teacher_action)
+    a_l = clip_actions(learner_action)
+    f_t, f_l = spring_forces(teacher, learner, stiffness, connected)
+    new_teacher = clip_round_agents(teacher + f_t + a_t)
+    new_learner = clip_round_agents(learner + (f_l + a_l) * step_scale)
+    return new_teacher, new_learner, f_l
+
+
+def noise_offsets(
+    kind: str, level: float | None, rng: np.random.Generator, count: int
+) -> FloatArray:
+    """``count`` draws ``(count, 2)`` of the visual noise offset Ψ̃ − Ψ (before clipping).
+
+    * ``normal``: N(0, level²·I) (the level is the standard deviation; default 16);
+    * ``uniform``: r·(cos θ, sin θ), θ ~ U[0, 2π), r = level (default 4);
+    * ``uniform-redraw``: as ``uniform`` with r a whole number drawn from 4..17 at every draw;
+    * ``none``: zeros (no random numbers are used).
+
+    The noise never depends on the positions, so an environment may draw a whole episode's offsets
+    at reset; a batch of episodes with one generator per episode then reproduces the same views.
+    """
+    if level is None:
+        level = DEFAULT_NOISE_LEVEL.get(kind, 0.0)
+    if kind == "none":
+        return np.zeros((count, 2))
+    if kind == "normal":
+        return rng.normal(0.0, float(level), size=(count, 2))
+    if kind in ("uniform", "uniform-redraw"):
+        theta = rng.uniform(0.0, 2.0 * np.pi, size=count)
+        if kind == "uniform":
+            radius = np.full(count, float(level))
+        else:
+            low, high = REDRAW_RADIUS_RANGE
+            radius = rng.integers(low, high + 1, size=count).astype(np.float64)
+        return radius[:, None] * np.stack([np.cos(theta), np.sin(theta)], axis=-1)
+    raise ValueError(f"noise {kind!r}: expected one of {', '.join(NOISE_KINDS)}")
+
+
+def apply_noise(target: FloatArray, offsets: FloatArray) -> FloatArray:
+    """The noisy view Ψ̃ = Ψ + offset of targets ``(n, 2)``, clipped to [4, 56] and rounded."""
+    return clip_round_targets(np.asarray(target, dtype=np.float64) + offsets)
+
+
+def noisy_target(
+    target: FloatArray,
+    kind: str,
+    level: float | None,
+    rng: np.random.Generator,
+) -> FloatArray:
+    """The learner's noisy view Ψ̃ of targets ``(n, 2)``: one fresh draw each (see
+    :func:`noise_offsets`), clipped to [4, 56] and rounded."""
+    target = np.asarray(target, dtype=np.float64)
+    return apply_noise(target, noise_offsets(kind, level, rng, target.shape[0]))
+
+
+def learner_reward(
+    seen_target: FloatArray, learner: FloatArray, learner_force: FloatArray, connected: bool
+) -> NDArray[np.float64]:
+    """Learner reward ``(n,)``: 1/d + 15·[‖Ψ̃ − Λ‖ < 1.5].
+
+    ``seen_target`` is the Ψ̃ the learner saw when it acted, ``learner`` its position after the
+    move. d = max(‖Ψ̃ − Λ‖, 1e−12), plus 50·‖F_L‖ when connected (the reach test uses the plain
+    distance).
+    """
+    distance = np.linalg.norm(np.asarray(seen_target) - np.asarray(learner), axis=-1)
+    reached = distance < REACH_RADIUS
+    distance = np.maximum(distance, MIN_DISTANCE)
+    if connected:
+        distance = distance + FORCE_PENALTY * np.linalg.norm(learner_force, axis=-1)
+    return 1.0 / distance + REACH_BONUS * reached
+
+
+def heuristic_learner_action(
+    seen_target: FloatArray, learner: FloatArray, rng: np.random.Generator
+) -> FloatArray:
+    """The scripted learner present while a teacher is trained: ``(n, 2)`` actions.
+
+    a_L = (Ψ̃ − Λ)/‖Ψ̃ − Λ‖ · f with f drawn from {1, 2} at every step (zero where Ψ̃ = Λ).
+    """
+    direction = np.asarray(seen_target, dtype=np.float64) - np.asarray(learner, dtype=np.float64)
+    norm = np.linalg.norm(direction, axis=-1, keepdims=True)
+    unit = np.divide(direction, norm, out=np.zeros_like(direction), where=norm > 0)
+    force = rng.integers(1, 3, size=(direction.shape[0], 1)).astype(np.float64)
+    return unit * force
+
+
+def observation(teacher: FloatArray, learner: FloatArray, target: FloatArray) -> NDArray[np.float32]:
+    """Observation ``(n, 6)`` in [0, 1]: (Υx, Υy, Λx, Λy, target x, target y) / 60, float32.
+
+    The teacher's observation holds the true target Ψ, the learner's its noisy view Ψ̃.
+    """
+    return (np.concatenate([teacher, learner, target], axis=-1) / BOARD_SIZE).astype(np.float32)
+
+
+def initial_positions(n: int) -> tuple[FloatArray, FloatArray]:
+    """Teacher and learner positions at reset, ``(n, 2)`` each: both at the centre (30, 30)."""
+    centre = np.tile(np.asarray(BOARD_CENTRE, dtype=np.float64), (n, 1))
+    return centre, centre.copy()
+
+
+@dataclass
+class PairState:
+    """Batched state of ``n`` coupled pairs at one instant (all arrays ``(n, 2)``, board units).
+
+    ``seen_target`` is the noisy view Ψ̃ the learner will act on at the next step.
+    """
+
+    teacher: FloatArray
+    learner: FloatArray
+    target: FloatArray
+    seen_target: FloatArray
+    step: int = 0
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """What one :func:`step_pairs` call produced (arrays ``(n, 2)`` unless noted)."""
+
+    state: PairState
+    reward: NDArray[np.float64]
+    """``(n,)`` learner reward against the Ψ̃ it saw when it acted."""
+    learner_force: FloatArray
+    acted_target: FloatArray
+    """The true target the pair acted on (before the target moved)."""
+    acted_seen_target: FloatArray
+    """The Ψ̃ the learner acted on."""
+
+
+def reset_pairs(first_targets: FloatArray, first_offsets: FloatArray) -> PairState:
+    """State of ``n`` pairs at reset: both at the centre, the target at ``first_targets``
+    ``(n, 2)``, seen through the noise offsets ``first_offsets`` ``(n, 2)``."""
+    teacher, learner = initial_positions(first_targets.shape[0])
+    target = clip_round_targets(first_targets)
+    return PairState(teacher, learner, target, apply_noise(target, first_offsets), 0)
+
+
+def step_pairs(
+    state: PairState,
+    teacher_action: FloatArray,
+    learner_action: FloatArray,
+    next_targets: FloatArray,
+    next_offsets: FloatArray,
+    *,
+    stiffness: Stiffness,
+    connected: bool,
+    step_scale: float = 1.0,
+) -> StepResult:
+    """Advance ``n`` pairs by one step in the reference order.
+
+    1. s ← s + 1; 2. the actions ``(n, 2)``, computed by the caller from ``state`` (the teacher on
+    the true target, the learner on ``state.seen_target``); 3. spring and move, clip, round; 4. the
+    learner's reward against the Ψ̃ it saw; 5. the target moves to ``next_targets`` ``(n, 2)`` and
+    is seen through the fresh noise ``next_offsets`` ``(n, 2)`` (see :func:`noise_offsets`).
+    """
+    teacher, learner, force = move_pair(
+        state.teacher, state.learner, teacher_action, learner_action, stiffness, connected, step_scale
+    )
+    reward = learner_reward(state.seen_target, learner, force, connected)
+    target = clip_round_targets(next_targets)
+    seen = apply_noise(target, next_offsets)
+    new_state = PairState(teacher, learner, target, seen, state.step + 1)
+    return StepResult(new_state, reward, force, state.target, state.seen_target)
