@@ -1,7 +1,9 @@
 """conbots: virtual AI teachers of fine motor skills.
 
-Importing the package registers the gymnasium environments ``conbots/Learner-v0`` and
-``conbots/Teacher-v0``.
+Importing the package registers the gymnasium environments ``conbots/Learner-v0`` (the learner is
+the agent, a teacher is attached) and ``conbots/Teacher-v0`` (the teacher is the agent, the
+heuristic learner is attached). Registration is by entry-point string, so ``import conbots_cli``
+does not import the environments' code until ``gymnasium.make`` asks for it.
 """
 
 from __future__ import annotations
@@ -13,8 +15,20 @@ try:
 except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
-from . import envs as _envs  # noqa: E402  (registers the environments)
+LEARNER_ENV_ID = "conbots/Learner-v0"
+TEACHER_ENV_ID = "conbots/Teacher-v0"
 
-_envs.register_environments()
 
-__all__ = ["__version__"]
+def register_environments() -> None:
+    """Register both environments with gymnasium (idempotent)."""
+    import gymnasium
+
+    if LEARNER_ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=LEARNER_ENV_ID, entry_point="conbots_cli.envs:LearnerEnv")
+    if TEACHER_ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=TEACHER_ENV_ID, entry_point="conbots_cli.envs:TeacherEnv")
+
+
+register_environments()
+
+__all__ = ["LEARNER_ENV_ID", "TEACHER_ENV_ID", "__version__", "register_environments"]
