@@ -84,32 +84,29 @@ def _frechet_kernel(p: FloatArray, q: FloatArray) -> float:  # pragma: no cover 
     m = q.shape[0]
     prev = np.empty(m)
     cur = np.empty(m)
+    left = 0.0  # c[i, j − 1], kept in a register: the row's dependency chain is min → max
     for j in range(m):
         sq = 0.0
         for k in range(dims):
             diff = p[0, k] - q[j, k]
             sq += diff * diff
-        if j == 0:
-            prev[0] = sq
-        else:
-            prev[j] = max(prev[j - 1], sq)
+        left = max(left, sq)
+        prev[j] = left
     for i in range(1, n):
         sq = 0.0
         for k in range(dims):
             diff = p[i, k] - q[0, k]
             sq += diff * diff
-        cur[0] = max(prev[0], sq)
+        left = max(prev[0], sq)
+        cur[0] = left
         for j in range(1, m):
             sq = 0.0
             for k in range(dims):
                 diff = p[i, k] - q[j, k]
                 sq += diff * diff
-            best = prev[j - 1]
-            if prev[j] < best:
-                best = prev[j]
-            if cur[j - 1] < best:
-                best = cur[j - 1]
-            cur[j] = sq if sq > best else best
+            best = min(min(prev[j - 1], prev[j]), left)
+            left = max(best, sq)
+            cur[j] = left
         prev, cur = cur, prev
     return math.sqrt(prev[m - 1])
 
