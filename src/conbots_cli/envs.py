@@ -53,7 +53,7 @@ from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
 from . import physics, plugins
-from .teachers import BatchTeacher, OracleTeacher, as_batch_teacher, resolve_teacher
+from .teachers import BatchTeacher, OracleTeacher, resolve_teacher
 
 FloatArray = NDArray[np.float64]
 TeacherLike = BatchTeacher | Callable[[NDArray[np.float64]], ArrayLike] | str

@@ -92,6 +92,17 @@ ARCHIVE_PARAMETERS: dict[str, str] = {
 """Constructor argument of :class:`MlpTeacher` → array name in a published archive's
 ``parameters`` member (stored there as ``<name>.npy``)."""
 
+ARCHIVE_SHAPES: dict[str, tuple[int, ...]] = {
+    "w0": (6, 64),
+    "b0": (64,),
+    "w1": (64, 64),
+    "b1": (64,),
+    "w2": (64, 2),
+    "b2": (2,),
+    "logstd": (1, 2),
+}
+"""Shapes of the published archives' policy arrays (the paper's 6 → 64 → 64 → 2 network)."""
+
 SAFETENSORS_NAMES: dict[str, str] = {
     "w0": "pi_fc0.weight",
     "b0": "pi_fc0.bias",
@@ -396,9 +407,14 @@ def load_archive_teacher(path: str | Path) -> MlpTeacher:
                     continue
                 raw = _read_member(parameters, member, inner_where)
                 try:
-                    arrays[argument] = np.load(io.BytesIO(raw), allow_pickle=False)
+                    array = np.load(io.BytesIO(raw), allow_pickle=False)
                 except (ValueError, OSError, EOFError) as exc:
                     raise ConbotsError(f"{inner_where}: {member} is not a plain .npy array ({exc})") from None
+                if array.shape != ARCHIVE_SHAPES[argument]:
+                    raise ConbotsError(
+                        f"{inner_where}: {member} has shape {array.shape}, expected {ARCHIVE_SHAPES[argument]}"
+                    )
+                arrays[argument] = array
     except zipfile.BadZipFile:
         raise ConbotsError(f"{inner_where}: not a zip of .npy files") from None
 
@@ -595,6 +611,7 @@ def teacher_checksum(spec: str) -> str:
 
 __all__ = [
     "ARCHIVE_PARAMETERS",
+    "ARCHIVE_SHAPES",
     "SAFETENSORS_NAMES",
     "BatchTeacher",
     "CallableTeacher",
