@@ -137,7 +137,12 @@ def frechet_distance(p: ArrayLike, q: ArrayLike) -> float:
     """
     a = _as_curve(p, "p")
     b = _as_curve(q, "q", dims=a.shape[1])
-    if b.shape[0] > a.shape[0]:  # the distance is symmetric: keep the shorter curve on the rows
+    return _frechet_checked(a, b)
+
+
+def _frechet_checked(a: FloatArray, b: FloatArray) -> float:
+    """:func:`frechet_distance` of already validated C-contiguous float64 curves."""
+    if b.shape[0] > a.shape[0]:  # the distance is symmetric: keep the shorter curve on the columns
         a, b = b, a
     return float(_frechet_kernel(a, b))
 
@@ -247,8 +252,8 @@ def procrustes_align(
     if rotation and not degenerate:
         # Kabsch: cross-covariance H = Yc^T Xc = U S V^T; R = U diag(1, det(U V^T)) V^T.
         u, _, vt = np.linalg.svd(yc.T @ xc)
-        sign = 1.0 if np.linalg.det(u @ vt) >= 0 else -1.0
-        rot = u @ np.diag([1.0, sign]) @ vt
+        sign = 1.0 if np.linalg.det(u) * np.linalg.det(vt) >= 0 else -1.0
+        rot = (u * np.array([1.0, sign])) @ vt
         angle = math.atan2(rot[1, 0], rot[0, 0])
     if rotation:
         angle = _best_angle(angle, rotation_bounds)
@@ -306,7 +311,7 @@ def similarity_from_distance(
 def _score(path: FloatArray, target: FloatArray, alignment: Alignment | None) -> Score:
     radius = target_radius(target)
     aligned = path if alignment is None else alignment.aligned
-    distance = frechet_distance(aligned, target)
+    distance = _frechet_checked(np.ascontiguousarray(aligned), target)
     details: dict[str, float] = {"radius": radius, "distance_ratio": distance / radius}
     if alignment is not None:
         details.update(
