@@ -50,8 +50,9 @@ Degenerate inputs (never an exception; ``nan`` plus a note in ``notes``)
   statistic, df, p-values, CI and d are ``nan``. The same rule is used for Student's test.
 * Both groups constant and equal: ``t = 0/0`` is undefined; statistic, p-values, CI and d are
   ``nan``. Constancy is detected exactly (all values identical), not through a computed variance,
-  because ``numpy`` can return a tiny non-zero variance for identical floats and scipy's result
-  for this case has changed between versions (nan in some, a finite t from round-off in others).
+  because the mean of identical floats can be off by an ulp: scipy 1.17 gives
+  ``ttest_ind([0.1]*10, [0.1]*7)`` a finite t ≈ 2.97 (p ≈ 0.01) from round-off, and scipy's
+  handling of zero-variance samples has changed between versions.
 * Both groups constant with different values: zero standard error and non-zero difference;
   reported as complete separation: ``t = ±inf``, two-sided ``p = 0``, one-sided ``p`` 0 or 1,
   ``d = ±inf``, CI ``[diff, diff]``; Welch's df is ``nan`` (0/0), Student's is ``n+ + n− − 2``.
