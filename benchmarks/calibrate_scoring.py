@@ -1,8 +1,9 @@
 """Calibration table of the scoring rules: how reference paths score on FC and on letter shapes.
 
 For every episode set (FC: 50 episodes from ``physics.fc_episode`` at 50 distinct, seeded real
-offsets; letters: ``conbots_wesl.letters()`` when the WESL plugin is installed, otherwise a few
-synthetic letter-sized curves, and the table says so) and every reference path below, the script
+offsets; letters: ``conbots_wesl.letters()`` when the WESL plugin is installed or its source is in the
+repository's ``plugins/wesl/src``, otherwise a few synthetic letter-sized curves, and the table
+says so) and every reference path below, the script
 computes the raw discrete Fréchet distance d_F (board units), d_F / R and the similarity under both
 rules (``score_absolute``: FC, no alignment; ``score_shape``: WESL, bounded scale and rotation),
 and prints mean ± sd over the episodes as a Markdown table.
@@ -27,8 +28,10 @@ from __future__ import annotations
 import argparse
 import math
 import platform
+import sys
 from collections.abc import Callable
 from datetime import date
+from pathlib import Path
 
 import numpy as np
 
@@ -59,15 +62,34 @@ def synthetic_letters() -> dict[str, np.ndarray]:
     return {name: np.stack(xy, axis=1) for name, xy in curves.items()}
 
 
-def letter_targets() -> tuple[list[np.ndarray], str]:
-    """The WESL letters if the plugin is installed, else the synthetic stand-ins; and a label."""
+def _import_wesl() -> tuple[object | None, str]:
+    """``conbots_wesl`` if installed, else from the repository's ``plugins/wesl/src``, else None."""
     try:
         import conbots_wesl  # type: ignore[import-not-found]
+
+        return conbots_wesl, "installed"
     except ImportError:
+        pass
+    in_tree = Path(__file__).resolve().parents[1] / "plugins" / "wesl" / "src"
+    if (in_tree / "conbots_wesl").is_dir():
+        sys.path.insert(0, str(in_tree))
+        try:
+            import conbots_wesl  # type: ignore[import-not-found]
+
+            return conbots_wesl, "in-tree source, not installed"
+        except ImportError:
+            sys.path.remove(str(in_tree))
+    return None, ""
+
+
+def letter_targets() -> tuple[list[np.ndarray], str]:
+    """The WESL letters if the plugin is available, else the synthetic stand-ins; and a label."""
+    wesl, origin = _import_wesl()
+    if wesl is None:
         letters = synthetic_letters()
-        return list(letters.values()), f"synthetic stand-ins ({', '.join(letters)}; conbots_wesl not installed)"
-    letters = conbots_wesl.letters()
-    return [np.asarray(v, dtype=np.float64) for v in letters.values()], f"WESL letters ({len(letters)})"
+        return list(letters.values()), f"synthetic stand-ins ({', '.join(letters)}; conbots_wesl not available)"
+    letters = wesl.letters()  # type: ignore[attr-defined]
+    return [np.asarray(v, dtype=np.float64) for v in letters.values()], f"WESL letters ({len(letters)}, conbots_wesl {origin})"
 
 
 def motionless(target: np.ndarray, rng: np.random.Generator) -> np.ndarray:
