@@ -1,7 +1,7 @@
 """Write English script letters (WESL): the paper's generalisation task, as a conbots task plugin.
 
 26 episodes, one per lowercase script letter a–z, each 72 points long (the paper's letters average
-71.96), built from the single-stroke Hershey Script Simplex font; see :mod:`conbots_wesl.letters`
+71.96), built from the single-stroke Hershey Script Simplex font; see :mod:`conbots_wesl.glyphs`
 for the construction (font stroke order, pen-up gaps bridged by straight segments, y flipped so the
 letters stand upright, arc-length resampling, scaled so the longer bounding-box side is 24 board
 units, and by default placed so that each letter begins at the board's centre, where the pen
@@ -14,7 +14,7 @@ stands at reset).
   experiments).
 * ``options["placement"]``: ``"start"`` (default; each letter's first point on the board's
   centre, where the pen stands at reset) or ``"centre"`` (each letter's bounding box centred on
-  the board). See :mod:`conbots_wesl.letters` for why ``"start"`` is the default.
+  the board). See :mod:`conbots_wesl.glyphs` for why ``"start"`` is the default.
 
 Scoring: ``conbots_cli.scoring.score_shape`` — the paper calibrates size and slant of handwriting
 before measuring, so the letters' rule aligns the path onto the letter by translation, a rotation
@@ -61,7 +61,7 @@ from numpy.typing import NDArray
 from conbots_cli import scoring
 from conbots_cli.plugins import PluginError, Score, TaskInfo, hookimpl
 
-from .letters import (
+from .glyphs import (
     ALPHABET,
     FONT_FACE,
     LETTER_EXTENT,
