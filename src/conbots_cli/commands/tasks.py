@@ -38,7 +38,6 @@ tasks_app = typer.Typer(
 console = Console(highlight=False)
 WIDE_CONSOLE = 100
 """Below this many columns the task descriptions are printed under the table, not in it."""
-error_console = Console(stderr=True, highlight=False, soft_wrap=True)
 
 
 def plugin_label(plugin: str) -> str:
@@ -82,12 +81,13 @@ def task_rows() -> tuple[list[list[str]], list[str]]:
     return rows, problems
 
 
-def list_tasks() -> int:
-    """Print the table of installed tasks; return the exit code (2 if a plugin is broken)."""
+def list_tasks() -> None:
+    """Print the table of installed tasks. A task whose evaluation episodes fail the core's
+    validation is marked "broken" in the table and then reported as a :class:`PluginError`."""
     rows, problems = task_rows()
     if not rows:
         console.print(f"No tasks installed: no plugin declares any in the entry-point group {ENTRY_POINT_GROUP!r}.")
-        return 0
+        return
     # The description gets its own column on a wide console, its own lines below a narrow one.
     wide = console.width >= WIDE_CONSOLE
     table = Table(title="Installed tasks", title_justify="left", box=box.SIMPLE_HEAD)
@@ -109,9 +109,8 @@ def list_tasks() -> int:
     if not wide:
         for row in rows:
             console.print(f"  [bold]{row[0]}[/]: {row[2]}")
-    for problem in problems:
-        error_console.print(f"[bold red]error:[/] {problem}", markup=True)
-    return 2 if problems else 0
+    if problems:  # the table is out; the CLI prints this one line and exits with 2
+        raise PluginError("; ".join(problems))
 
 
 def parse_options(pairs: Sequence[str]) -> dict[str, Any]:
@@ -186,9 +185,7 @@ def _tasks(ctx: typer.Context) -> None:
     FILE.png` to look at a task's episodes.
     """
     if ctx.invoked_subcommand is None:
-        code = list_tasks()
-        if code:
-            raise typer.Exit(code)
+        list_tasks()
 
 
 @tasks_app.command("show")
