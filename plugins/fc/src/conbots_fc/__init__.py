@@ -30,7 +30,7 @@ FC is about tracking the cursor where it is, so a path is scored by
 ``conbots_cli.scoring.score_absolute`` (absolute position kept, no scale or rotation fitted).
 
 H3 threshold: 0.5 on ``score_absolute``'s scale (similarity exp(−(d/(κR))²), κ ≈ 0.672, R the
-cursor's radius, about 13 board units), i.e. a Fréchet distance of at most about 0.56 R (≈ 7 board
+cursor's radius, 13–15 board units), i.e. a Fréchet distance of at most about 0.56 R (≈ 8 board
 units). The paper's θ_FC = 0.9 sat, on its own scale, at what its connected learners reached after
 a few game units and its unconnected ones rarely did: a competent tracker. Measured on the 50
 evaluation episodes of seed 0 (mean d/R and similarity; heuristic rows averaged over 5 noise

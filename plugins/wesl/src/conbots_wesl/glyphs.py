@@ -6,7 +6,7 @@ script faces are ``scriptc``, Script Complex, drawn with doubled strokes, and ``
 derived connected-script face). Single-stroke glyphs are what a pen tip traces, so they serve as
 "step-by-step instructions of how a letter should be written" (the paper's WESL episodes).
 
-Construction of one letter (all deterministic, nothing cached on disk, 26 letters in a few ms):
+Construction of one letter (all deterministic, nothing cached on disk, all 26 letters in about 0.1 s):
 
 1. **Strokes in font order.** Hershey glyphs list their strokes in the order they were digitised,
    which for the script face follows the pen (entry stroke, body, exit stroke; ``t``'s bar after
