@@ -21,6 +21,7 @@ import typer
 from numpy.typing import NDArray
 from rich import box
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from ..errors import ConbotsError
@@ -45,8 +46,8 @@ def plugin_label(plugin: str) -> str:
     ``"fc"`` over ``"conbots-fc 0.1.0"`` (two lines, rich markup); the bare name for plugins registered without an entry point."""
     for point in entry_points(group=ENTRY_POINT_GROUP):
         if point.name == plugin and point.dist is not None:
-            return f"{plugin}\n[dim]{point.dist.name} {point.dist.version}[/]"
-    return plugin
+            return f"{escape(plugin)}\n[dim]{escape(point.dist.name)} {escape(point.dist.version)}[/]"
+    return escape(plugin)
 
 
 def episode_lengths(episodes: Sequence[NDArray[np.float64]]) -> str:
@@ -69,9 +70,9 @@ def task_rows() -> tuple[list[list[str]], list[str]]:
             problems.append(str(exc))
         rows.append(
             [
-                info.name,
+                escape(info.name),
                 plugin_label(task.plugin),
-                info.description,
+                escape(info.description),
                 str(info.evaluation_size),
                 lengths,
                 f"{info.h3_threshold:g}",
