@@ -49,8 +49,9 @@ def _root(
 
 # Each module registers its commands on `app`; the list is explicit so a missing module is an error.
 from .commands import tasks as _tasks  # noqa: E402
+from .commands import train_teacher as _train_teacher  # noqa: E402
 
-for _module in (_tasks,):
+for _module in (_tasks, _train_teacher):
     _module.register(app)
 
 
