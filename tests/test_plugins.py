@@ -194,3 +194,21 @@ def test_bad_task_declarations_are_reported_naming_the_plugin(info, message):
 def test_a_crashing_declaration_becomes_a_plugin_error():
     with pytest.raises(PluginError, match=r"plugin 'broken-plugin': conbots_tasks failed: disk on fire"):
         registry_with(ToyPlugin(tasks_error=RuntimeError("disk on fire")))
+
+
+def test_a_crashing_episode_or_score_hook_becomes_a_plugin_error():
+    def explode(count):
+        raise ZeroDivisionError("bad maths")
+
+    task = registry_with(ToyPlugin(episodes=explode)).get("toy")
+    with pytest.raises(PluginError, match=r"plugin 'broken-plugin' \(task 'toy'\): conbots_task_episodes failed: bad maths"):
+        task.episodes("evaluate")
+
+    class ScoreCrash(ToyPlugin):
+        @hookimpl
+        def conbots_task_score(self, task, path, target):
+            raise KeyError("missing")
+
+    task = registry_with(ScoreCrash()).get("toy")
+    with pytest.raises(PluginError, match="conbots_task_score failed"):
+        task.score(good_episode(), good_episode())

@@ -58,7 +58,8 @@ for _module in (_tasks, _train_teacher):
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script: run the app, turn user errors into one line and exit 2."""
     try:
-        app(args=argv, standalone_mode=False)
+        # With standalone_mode=False click returns a command's typer.Exit code instead of exiting.
+        result = app(args=argv, standalone_mode=False)
     except ConbotsError as exc:
         error_console.print(f"[bold red]error:[/] {escape(str(exc))}")
         return exc.exit_code
@@ -80,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
             exc.show()
             return exc.exit_code
         raise
-    return 0
+    return result if isinstance(result, int) else 0
 
 
 if __name__ == "__main__":

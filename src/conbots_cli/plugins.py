@@ -167,16 +167,26 @@ class Task:
         count = self.info.evaluation_size if count is None else int(count)
         if count < 1:
             raise PluginError(f"task {self.name!r}: episode count {count}: expected at least 1")
-        result = self._manager.hook.conbots_task_episodes(
-            task=self.name, purpose=purpose, count=count, seed=int(seed), options=dict(options or {})
-        )
+        try:
+            result = self._manager.hook.conbots_task_episodes(
+                task=self.name, purpose=purpose, count=count, seed=int(seed), options=dict(options or {})
+            )
+        except PluginError:
+            raise
+        except Exception as exc:  # a third party's bug is reported by name, not as our traceback
+            raise PluginError(f"plugin {self.plugin!r} (task {self.name!r}): conbots_task_episodes failed: {exc}") from exc
         return validate_episodes(result, self.name, self.plugin, count)
 
     def score(self, path: NDArray[np.float64], target: NDArray[np.float64]) -> Score:
         """The task's validated score of ``path`` ``(T, 2)`` against ``target`` ``(T, 2)``."""
-        result = self._manager.hook.conbots_task_score(
-            task=self.name, path=np.asarray(path, dtype=np.float64), target=np.asarray(target, dtype=np.float64)
-        )
+        try:
+            result = self._manager.hook.conbots_task_score(
+                task=self.name, path=np.asarray(path, dtype=np.float64), target=np.asarray(target, dtype=np.float64)
+            )
+        except PluginError:
+            raise
+        except Exception as exc:
+            raise PluginError(f"plugin {self.plugin!r} (task {self.name!r}): conbots_task_score failed: {exc}") from exc
         return validate_score(result, self.name, self.plugin)
 
 
