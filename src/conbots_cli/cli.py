@@ -49,9 +49,12 @@ def _root(
 
 # Each module registers its commands on `app`; the list is explicit so a missing module is an error.
 from .commands import tasks as _tasks  # noqa: E402
+from .commands import record_import as _record_import  # noqa: E402
 from .commands import train_teacher as _train_teacher  # noqa: E402
+from .commands import train_learner as _train_learner  # noqa: E402
+from .commands import evaluate as _evaluate  # noqa: E402
 
-for _module in (_tasks, _train_teacher):
+for _module in (_tasks, _record_import, _train_teacher, _train_learner, _evaluate):
     _module.register(app)
 
 
