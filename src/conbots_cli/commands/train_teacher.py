@@ -74,8 +74,14 @@ def train_teacher_command(
     seed: int = typer.Option(None, "--seed", help="Seed of the run (default 0)."),
     resume: bool = typer.Option(False, "--resume", help="Continue the run in OUT from its last snapshot."),
     force: bool = typer.Option(False, "--force", help="Discard the run in OUT and start over."),
+    threads: int = typer.Option(
+        1, "--threads", min=1, help="torch threads (the networks are tiny: more threads mostly add contention)."
+    ),
 ) -> None:
     """Train a virtual teacher by GAIL (TRPO generator) from expert demonstrations."""
+    import torch
+
+    torch.set_num_threads(threads)
     from .. import physics
     from ..config import build_config
     from ..expert import load_expert_dataset
