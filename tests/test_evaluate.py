@@ -229,6 +229,20 @@ def test_coupling_none_removes_only_the_force(run_copy):
     assert any(scores[("teacher", *k)] != scores[("none", *k)] for k in connected)
 
 
+@pytest.mark.slow
+def test_evaluation_does_not_depend_on_the_number_of_workers(run_copy, tmp_path):
+    evaluate_run(run_copy, ["fc", "wesl"], episodes=3, workers=1)
+    one = pq.read_table(run_copy / "scores.parquet").to_pydict()
+    with np.load(run_copy / "paths" / "fc-teacher.npz") as data:
+        one_paths = data["paths"].copy()
+    other = tmp_path / "other"
+    shutil.copytree(run_copy, other)
+    evaluate_run(other, ["fc", "wesl"], episodes=3, workers=2, force=True)
+    assert pq.read_table(other / "scores.parquet").to_pydict() == one
+    with np.load(other / "paths" / "fc-teacher.npz") as data:
+        np.testing.assert_array_equal(data["paths"], one_paths)
+
+
 def test_rerun_skips_finished_work_and_force_redoes_it(run_copy):
     first = evaluate_run(run_copy, ["wesl"], episodes=2)
     before = pq.read_table(run_copy / "scores.parquet").to_pydict()

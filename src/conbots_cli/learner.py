@@ -427,8 +427,8 @@ def teacher_identity(spec: str) -> dict[str, Any]:
     """
     from .teachers import resolve_teacher, teacher_checksum
 
+    teacher = resolve_teacher(spec)  # errors name the spec as the user gave it
     normalised = "oracle" if spec.strip().lower() == "oracle" else str(Path(spec).expanduser().resolve())
-    teacher = resolve_teacher(normalised)
     card = getattr(teacher, "card", {}) or {}
     return {
         "spec": normalised,

@@ -17,7 +17,7 @@ from ..evaluate import EvaluateSummary, evaluate_run
 from ..runs import Event
 from .train_learner import make_progress
 
-console = Console(highlight=False)
+console = Console(highlight=False, soft_wrap=True)
 
 
 def means_tables(summary: EvaluateSummary) -> list[Table]:

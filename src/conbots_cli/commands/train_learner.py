@@ -19,7 +19,7 @@ from ..config import build_config
 from ..learner import LearnerRunConfig, train_run
 from ..runs import ChainWork, Event
 
-console = Console(highlight=False)
+console = Console(highlight=False, soft_wrap=True)
 
 
 class TrainingProgress:
