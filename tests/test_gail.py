@@ -25,6 +25,7 @@ from conbots_cli.gail import (
     fit_normaliser,
     iteration_seeds,
     policy_teacher,
+    torch_threads,
     train_teacher,
 )
 from conbots_cli.teacher_quality import fc_evaluation_targets, rollout_teacher, tracking_quality
@@ -73,11 +74,12 @@ def test_discriminator_separates_obviously_different_data() -> None:
     discriminator = Discriminator(mean, std)
     optimizer = th.optim.Adam(discriminator.parameters(), lr=1e-2)
     obs, e_act, g_act = _tensor(observations), _tensor(expert_actions), _tensor(generator_actions)
-    for _ in range(60):
-        loss, stats = discriminator_loss(discriminator, obs, e_act, obs, g_act, 0.001)
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
+    with torch_threads(1):
+        for _ in range(60):
+            loss, stats = discriminator_loss(discriminator, obs, e_act, obs, g_act, 0.001)
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
     _, stats = discriminator_loss(discriminator, obs, e_act, obs, g_act, 0.001)
     assert stats["d_expert_accuracy"] > 0.97
     assert stats["d_generator_accuracy"] > 0.97
@@ -149,6 +151,13 @@ def test_policy_maps_onto_the_mlp_teacher(expert: ExpertDataset) -> None:
     np.testing.assert_allclose(teacher.logstd[0], trainer.model.policy.log_std.detach().numpy())
     actions, _ = trainer.model.predict(observations, deterministic=True)
     np.testing.assert_allclose(teacher.act(observations), np.clip(actions, -2, 2), rtol=1e-5, atol=1e-6)
+
+
+def test_torch_threads_is_restored() -> None:
+    before = th.get_num_threads()
+    with torch_threads(1):
+        assert th.get_num_threads() == 1
+    assert th.get_num_threads() == before
 
 
 def test_iteration_seeds_differ_and_repeat() -> None:

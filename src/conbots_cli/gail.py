@@ -53,6 +53,7 @@ import math
 import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -353,6 +354,25 @@ def module_from_flat(module: nn.Module, tensors: dict[str, th.Tensor], prefix: s
 # The trainer
 
 
+@contextmanager
+def torch_threads(threads: int | None) -> Iterator[None]:
+    """Run the block with ``threads`` torch threads (``None``: leave torch's setting alone).
+
+    The networks here are tiny (a few thousand weights, batches of ~1000 rows): extra threads
+    give no speed and, on a shared machine, spin against other processes (7× slower measured
+    with 2 threads on a loaded 2-core machine), so the default everywhere is 1.
+    """
+    if threads is None:
+        yield
+        return
+    previous = th.get_num_threads()
+    th.set_num_threads(int(threads))
+    try:
+        yield
+    finally:
+        th.set_num_threads(previous)
+
+
 def iteration_seeds(seed: int, iteration: int) -> dict[str, int]:
     """Seeds of one (1-based) iteration, derived from the run's seed: ``global`` (python, numpy,
     torch: action sampling, minibatch shuffles), ``env`` (episodes, noise, learner) and ``expert``
@@ -390,6 +410,8 @@ class GailTrainer:
 
     ``expert``: the demonstrations; ``config``: the run. ``metric_fn(teacher) -> dict`` adds
     per-iteration metrics of the current deterministic teacher (the tracking similarity), or ``None``.
+    ``threads``: torch threads while an iteration runs (see :func:`torch_threads`); results are
+    bit-identical only for the same thread count.
     """
 
     def __init__(
@@ -397,6 +419,7 @@ class GailTrainer:
         config: TeacherTrainingConfig,
         expert: ExpertDataset,
         metric_fn: Callable[[MlpTeacher], dict[str, float]] | None = None,
+        threads: int | None = 1,
     ) -> None:
         from sb3_contrib import TRPO
         from stable_baselines3.common.logger import Logger
@@ -405,6 +428,7 @@ class GailTrainer:
 
         self.config = config
         self.metric_fn = metric_fn
+        self.threads = threads
         hp = config.gail
         set_random_seed(config.seed)
         self.vec_env = DummyVecEnv([lambda: make_teacher_env(config, expert)])
@@ -486,6 +510,10 @@ class GailTrainer:
 
     def run_iteration(self, on_rollout: Callable[[int], None] | None = None) -> dict[str, Any]:
         """Run the next iteration; returns its metrics (JSON-ready)."""
+        with torch_threads(self.threads):
+            return self._run_iteration(on_rollout)
+
+    def _run_iteration(self, on_rollout: Callable[[int], None] | None) -> dict[str, Any]:
         from stable_baselines3.common.utils import set_random_seed
 
         hp = self.config.gail
@@ -717,6 +745,7 @@ def train_teacher(
     metric_fn: Callable[[MlpTeacher], dict[str, float]] | None = None,
     on_iteration: Callable[[dict[str, Any]], None] | None = None,
     on_rollout: Callable[[int], None] | None = None,
+    threads: int | None = 1,
 ) -> TrainingResult:
     """Train a GAIL teacher on ``expert``; write snapshots, metrics and the final teacher to ``out``.
 
@@ -725,7 +754,7 @@ def train_teacher(
     the training state, for ``NN`` = 01 … ``config.snapshots``) and ``teacher/`` (the final teacher,
     a copy of the last snapshot's). With ``resume`` the run continues after the last complete
     snapshot (a finished run is left as it is). ``on_iteration(metrics)`` and
-    ``on_rollout(steps)`` report progress.
+    ``on_rollout(steps)`` report progress; ``threads``: torch threads (:func:`torch_threads`).
     """
     out = Path(out)
     stiffness = config.env.coupling.resolve()
@@ -743,7 +772,7 @@ def train_teacher(
     }
     found = prepare_output(out, manifest, resume, force)
 
-    trainer = GailTrainer(config, expert, metric_fn)
+    trainer = GailTrainer(config, expert, metric_fn, threads)
     schedule = config.snapshot_iterations()
     done = _completed_snapshots(out, len(schedule)) if found else []
     resumed_from = None
@@ -825,5 +854,6 @@ __all__ = [
     "iteration_seeds",
     "make_teacher_env",
     "policy_teacher",
+    "torch_threads",
     "train_teacher",
 ]

@@ -182,9 +182,32 @@ def train_fresh_discriminator(
     learning_rate: float = 1e-3,
     hidden: Sequence[int] = (100, 100),
     seed: int = QUALITY_SEED,
+    threads: int | None = 1,
 ) -> Any:
     """A GAIL-architecture discriminator trained with Adam on balanced minibatches of expert (1)
-    and teacher (0) transitions; plain BCE, no entropy bonus. Returns the trained module."""
+    and teacher (0) transitions; plain BCE, no entropy bonus. Returns the trained module.
+    ``threads``: torch threads while training (:func:`conbots_cli.gail.torch_threads`)."""
+    from .gail import torch_threads
+
+    with torch_threads(threads):
+        return _train_fresh_discriminator(
+            expert_observations, expert_actions, teacher_observations, teacher_actions,
+            steps=steps, batch_size=batch_size, learning_rate=learning_rate, hidden=hidden, seed=seed,
+        )
+
+
+def _train_fresh_discriminator(
+    expert_observations: FloatArray,
+    expert_actions: FloatArray,
+    teacher_observations: FloatArray,
+    teacher_actions: FloatArray,
+    *,
+    steps: int,
+    batch_size: int,
+    learning_rate: float,
+    hidden: Sequence[int],
+    seed: int,
+) -> Any:
     from .gail import Discriminator, _tensor, discriminator_loss, fit_normaliser
 
     generator = th.Generator().manual_seed(int(seed))

@@ -79,9 +79,6 @@ def train_teacher_command(
     ),
 ) -> None:
     """Train a virtual teacher by GAIL (TRPO generator) from expert demonstrations."""
-    import torch
-
-    torch.set_num_threads(threads)
     from .. import physics
     from ..config import build_config
     from ..expert import load_expert_dataset
@@ -158,6 +155,7 @@ def train_teacher_command(
             metric_fn=metric_fn,
             on_iteration=on_iteration,
             on_rollout=on_rollout,
+            threads=threads,
         )
         progress.update(task, completed=total)
     if result.resumed_from is not None:
