@@ -122,7 +122,7 @@ def test_same_subject_in_both_roles(tmp_path: Path) -> None:
 def test_unparsable_number(tmp_path: Path) -> None:
     rows = trial_rows()
     rows[2] = rows[2].replace("s1,1,", "s1,one,", 1)
-    with pytest.raises(ConbotsError, match="int64"):
+    with pytest.raises(ConbotsError, match="column .trial.: .*int64.*one"):
         read_recording(write_csv(tmp_path / "r.csv", rows))
 
 

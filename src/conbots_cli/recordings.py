@@ -271,6 +271,23 @@ def _first_line(exc: BaseException) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
+def _name_csv_column(path: Path, message: str) -> str:
+    """Replace pyarrow's ``In CSV column #3:`` by the column's name from the header line."""
+    import csv as csv_module
+    import re
+
+    match = re.match(r"In CSV column #(\d+): (.*)", message)
+    if not match:
+        return message
+    try:
+        with open(path, newline="", encoding="utf-8") as stream:
+            header = next(csv_module.reader(stream))
+        name = header[int(match.group(1))]
+    except (OSError, StopIteration, IndexError, UnicodeDecodeError, csv_module.Error):
+        return message
+    return f"column {name!r}: {match.group(2)}"
+
+
 def read_recording(path: str | Path, fmt: str | None = None) -> RecordingTable:
     """Read a CSV or Parquet recording into numpy columns (types checked, values not yet).
 
@@ -299,7 +316,7 @@ def read_recording(path: str | Path, fmt: str | None = None) -> RecordingTable:
 
             table = pq.read_table(path)
     except pa.ArrowInvalid as exc:
-        raise ConbotsError(f"recording {path}: {_first_line(exc)}") from None
+        raise ConbotsError(f"recording {path}: {_name_csv_column(path, _first_line(exc))}") from None
     except OSError as exc:
         raise ConbotsError(f"recording {path}: unreadable ({_first_line(exc)})") from None
     names = set(table.column_names)

@@ -24,7 +24,7 @@ from rich.table import Table
 
 from ..errors import ConbotsError
 
-console = Console(highlight=False)
+console = Console(highlight=False, soft_wrap=True)
 
 
 def _summary_table(datasets: dict[str, Any]) -> Table:
