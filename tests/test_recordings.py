@@ -226,6 +226,16 @@ def test_import_writes_datasets_and_manifest(tmp_path: Path) -> None:
     assert result.datasets["LL"].n_transitions == 10
 
 
+def test_reimport_removes_stale_datasets(tmp_path: Path) -> None:
+    both = write_csv(tmp_path / "both.csv", trial_rows() + trial_rows(trial=2, modality="LL"))
+    import_recording(both, tmp_path / "out")
+    assert (tmp_path / "out" / "expert_LL.npz").is_file()
+    import_recording(write_csv(tmp_path / "hh.csv", trial_rows()), tmp_path / "out")
+    assert not (tmp_path / "out" / "expert_LL.npz").exists() and not (tmp_path / "out" / "expert_LL.json").exists()
+    assert (tmp_path / "out" / "expert_HH.npz").is_file()
+    assert json.loads((tmp_path / "out" / "manifest.json").read_text())["trajectories_per_modality"] == {"HH": 1}
+
+
 def test_drop_still_removes_zero_actions(tmp_path: Path) -> None:
     rows = [f"s,1,{k},{30 + (k // 2)},30,30,30,31,30,HH,A,B" for k in range(12)]  # moves every other step
     result = import_recording(write_csv(tmp_path / "r.csv", rows), tmp_path / "o", steps=11, decimals=0, drop_still=True)

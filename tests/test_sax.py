@@ -209,6 +209,9 @@ def test_cli_sax_import_of_a_hand_built_archive(tmp_path: Path) -> None:
     assert manifest["source"]["format"] == "sax" and manifest["teacher"]["directory"] == "teacher"
     card = json.loads((tmp_path / "o" / "teacher" / "teacher.json").read_text())
     assert card["modality"] == "HL" and card["stiffness"] == [1.8, 0.6]
+    # options that only make sense for recordings are refused for an archive
+    assert main(["record-import", str(path), "--steps", "100", "--out", str(tmp_path / "p")]) == 2
+    assert not (tmp_path / "p").exists()
 
 
 # ------------------------------------------------------------------------------------------

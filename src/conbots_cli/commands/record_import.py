@@ -89,6 +89,14 @@ def record_import(
     if kind == "sax":
         if calibration is not None:
             raise ConbotsError("--calibration: an archive is already in board units; the option is for recordings")
+        for flag, given, default in (
+            ("--steps", steps, 250),
+            ("--decimals", decimals, 2),
+            ("--drop-still", drop_still, False),
+            ("--min-samples", min_samples, 10),
+        ):
+            if given != default:
+                raise ConbotsError(f"{flag}: an archive's demonstrations are imported as stored; the option is for recordings")
         from ..sax import import_archive
 
         result = import_archive(file, out, modality=modality, command=command, with_teacher=not no_teacher)
