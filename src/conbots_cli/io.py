@@ -28,6 +28,10 @@ def atomic_path(destination: str | os.PathLike[str], suffix: str = "") -> Iterat
     )
     os.close(handle)
     temporary = Path(name)
+    # mkstemp creates the file 0600; give the result the permissions an ordinary open() would.
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(temporary, 0o666 & ~umask)
     try:
         yield temporary
         os.replace(temporary, destination)
