@@ -53,8 +53,11 @@ from .commands import record_import as _record_import  # noqa: E402
 from .commands import train_teacher as _train_teacher  # noqa: E402
 from .commands import train_learner as _train_learner  # noqa: E402
 from .commands import evaluate as _evaluate  # noqa: E402
+from .commands import report as _report  # noqa: E402
+from .commands import reproduce as _reproduce  # noqa: E402
+from .commands import robustness as _robustness  # noqa: E402
 
-for _module in (_tasks, _record_import, _train_teacher, _train_learner, _evaluate):
+for _module in (_tasks, _record_import, _train_teacher, _train_learner, _evaluate, _report, _reproduce, _robustness):
     _module.register(app)
 
 
