@@ -65,6 +65,8 @@ COUPLINGS: tuple[str, ...] = ("teacher", "none")
 SETTINGS_FILE = "settings.json"
 EPISODES_FILE = "episodes.npz"
 _POLICY_LAYER = re.compile(r"^mlp_extractor\.policy_net\.(\d+)\.weight$")
+ArrayLikeObs = Any
+"""Observations: an array-like of shape ``(P, n, 6)``, ``(n, 6)`` or ``(6,)``."""
 
 
 class EvaluationSettings(StrictModel):
@@ -213,8 +215,6 @@ class MeanPolicy:
     def __call__(self, observation: ArrayLikeObs) -> FloatArray:
         return self.act(observation)
 
-
-ArrayLikeObs = Any
 
 
 # --------------------------------------------------------------------------------------------
