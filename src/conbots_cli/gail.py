@@ -25,8 +25,10 @@ episode ends). The GAIL rewards are added to that, and
 :meth:`~stable_baselines3.common.buffers.RolloutBuffer.compute_returns_and_advantage` is run again
 before ``train()``. The environment's own reward (a distance diagnostic) is never seen by TRPO.
 
-Discriminator input: ``(observation (6,), action (2,))`` normalised with the mean and standard
-deviation of the *expert* data (fitted once, stored with the discriminator). A fixed, expert-fitted
+Discriminator input (``d_features``): by default the *relative* geometry ``(Ψ − Υ, Λ − Υ,
+action)`` in board units (where target and learner are seen from the teacher, and its move);
+``"observation"`` gives the archives' ``(observation (6,), action (2,))``. Either is normalised with
+the mean and standard deviation of the *expert* data (fitted once, stored with the discriminator). A fixed, expert-fitted
 normaliser keeps the reward function from drifting with the generator's data (the archives used a
 running mean over both) and makes resuming trivial. Generator actions are the *executed* ones,
 clipped to the action box [−2, 2]. Expert actions are the recorded teacher displacements, whole
@@ -38,6 +40,11 @@ Episodes: with ``episodes="expert"`` (default) every training episode replays th
 randomly chosen expert trajectory (the human pairs did not follow the FC cursor: their targets
 move faster and over a wider part of the board), so generator and expert see the same task; with
 ``"task"`` the episodes are the configured task's (FC) training episodes.
+
+Behaviour-cloning warm start (``bc_epochs``, off by default): before the first iteration the
+policy's mean is fitted to the expert actions by mean squared error, as stable-baselines'
+``pretrain`` (which the archives' ``ExpertDataset`` was built for) did. Whether the paper's authors
+used it is not recorded; see ``docs/teacher.md`` for why the project's presets do.
 
 Determinism and resume: every iteration derives its own seeds from ``(seed, iteration)`` and
 resets the environment at its start, so an iteration's result depends only on the state at its
@@ -67,7 +74,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from . import physics
-from .config import EnvConfig, StrictModel
+from .config import EnvConfig, NoiseConfig, StrictModel
 from .errors import ConbotsError
 from .expert import ExpertDataset
 from .io import atomic_path, write_json_atomic, write_text_atomic
@@ -88,7 +95,12 @@ FINAL_DIR = "teacher"
 
 
 class GailConfig(StrictModel):
-    """GAIL hyper-parameters. Defaults are the published archives' (names in parentheses)."""
+    """GAIL hyper-parameters. The generator's defaults are the published archives' (names in
+    parentheses). The discriminator's are not: with the archives' (one Adam step of 3e-4 per 3072
+    environment steps, on the raw observation) the discriminator stays near its initialisation for
+    hundreds of iterations and the generator drifts away from the target (measured in
+    ``docs/teacher.md``); ``d_step = 1, d_learning_rate = 3e-4, d_features = "observation"``
+    restores them."""
 
     gamma: float = Field(0.99, gt=0, le=1, description="discount (gamma)")
     n_steps: int = Field(1024, ge=2, description="transitions per TRPO step (timesteps_per_batch)")
@@ -103,26 +115,50 @@ class GailConfig(StrictModel):
     line_search_max_iter: int = Field(10, ge=1)
     policy_hidden: tuple[int, int] = Field((64, 64), description="policy and value net: two tanh layers")
     g_step: int = Field(3, ge=1, description="generator (TRPO) steps per iteration (g_step)")
-    d_step: int = Field(1, ge=1, description="discriminator Adam steps per iteration (d_step)")
-    d_learning_rate: float = Field(3e-4, gt=0, description="discriminator Adam step (d_stepsize)")
+    d_step: int = Field(16, ge=1, description="discriminator Adam steps per iteration (archives: d_step 1)")
+    d_learning_rate: float = Field(1e-3, gt=0, description="discriminator Adam step (archives: d_stepsize 3e-4)")
     d_hidden: tuple[int, int] = Field((100, 100), description="discriminator tanh layers (hidden_size_adversary)")
     d_entropy_coef: float = Field(0.001, ge=0, description="discriminator entropy bonus (adversary_entcoeff)")
+    d_features: Literal["relative", "observation"] = Field(
+        "relative", description="discriminator input: relative geometry (default) or the raw observation"
+    )
     expert_actions: Literal["clip", "raw"] = Field(
         "clip", description="clip expert actions to the action box [-2, 2] (default) or keep them raw"
     )
     episodes: Literal["expert", "task"] = Field(
         "expert", description="replay the expert trajectories' target paths, or the task's episodes"
     )
+    bc_epochs: int = Field(
+        0, ge=0, description="behaviour-cloning epochs before GAIL (stable-baselines' pretrain); 0 = none"
+    )
+    bc_batch_size: int = Field(64, ge=1, description="behaviour-cloning minibatch")
+    bc_learning_rate: float = Field(1e-3, gt=0, description="behaviour-cloning Adam step")
 
     @property
     def timesteps_per_iteration(self) -> int:
         return self.g_step * self.n_steps
 
 
+TEACHER_NOISE = NoiseConfig(kind="uniform", level=3.0)
+"""The heuristic learner's visual noise while a teacher is trained (and measured): a point on the
+circle of radius 3 around the target. With it, the published teachers and the heuristic learner
+reproduce the human pairs' distances in the archives (HH: teacher–target 1.77 vs 1.91 units,
+learner–target 2.84 vs 2.78, teacher–learner 1.93 vs 1.92); with the learner environment's
+default (normal, σ = 16) the learner wanders 7 units from the target and the discriminator tells
+the pairs apart by the learner alone. See ``docs/teacher.md``."""
+
+
+class TeacherEnvConfig(EnvConfig):
+    """:class:`EnvConfig` of teacher training: the same fields, the heuristic learner's noise
+    defaulting to :data:`TEACHER_NOISE`."""
+
+    noise: NoiseConfig = Field(default_factory=lambda: TEACHER_NOISE.model_copy())
+
+
 class TeacherTrainingConfig(StrictModel):
     """Everything that defines one ``train-teacher`` run (a config file's top level)."""
 
-    env: EnvConfig = Field(default_factory=EnvConfig)
+    env: TeacherEnvConfig = Field(default_factory=TeacherEnvConfig)
     gail: GailConfig = Field(default_factory=GailConfig)
     timesteps: int = Field(
         300_000, ge=1, description="environment steps in total (rounded up to whole iterations)"
@@ -219,15 +255,43 @@ def make_teacher_env(config: TeacherTrainingConfig, expert: ExpertDataset) -> gy
 # Discriminator
 
 
+FeatureMode = Literal["relative", "observation"]
+
+
+def discriminator_features(observations: th.Tensor, actions: th.Tensor, mode: FeatureMode) -> th.Tensor:
+    """What the discriminator looks at, ``(n, 6)`` or ``(n, 8)``, from observations ``(n, 6)``
+    (positions / 60) and actions ``(n, 2)`` (board units per step).
+
+    * ``"observation"``: ``(observation, action)`` as they are (the archives' discriminator);
+    * ``"relative"``: ``(Ψ − Υ, Λ − Υ, action)`` in board units: where the target and the learner
+      are *seen from the teacher*, and its move. The human teachers differ from a poor generator in
+      this relative geometry (a move toward the target, a distance of about 2 units), which the
+      absolute observation buries under positions spread over the whole board.
+    """
+    if mode == "observation":
+        return th.cat([observations, actions], dim=-1)
+    board = observations * physics.BOARD_SIZE
+    teacher = board[..., 0:2]
+    return th.cat([board[..., 4:6] - teacher, board[..., 2:4] - teacher, actions], dim=-1)
+
+
 class Discriminator(nn.Module):
     """``(observation (n, 6), action (n, 2)) → logit (n,)``; ``sigmoid(logit)`` = P(expert).
 
-    Inputs are normalised by the fixed ``mean`` and ``std`` (8,) given at construction (the expert
-    data's, see :func:`fit_normaliser`), then pass two tanh layers (default 100 wide).
+    The inputs are turned into :func:`discriminator_features` (``features`` mode), normalised by
+    the fixed ``mean`` and ``std`` given at construction (the expert data's, see
+    :func:`fit_normaliser`), then pass two tanh layers (default 100 wide).
     """
 
-    def __init__(self, mean: ArrayLike8, std: ArrayLike8, hidden: Sequence[int] = (100, 100)) -> None:
+    def __init__(
+        self,
+        mean: ArrayLike8,
+        std: ArrayLike8,
+        hidden: Sequence[int] = (100, 100),
+        features: FeatureMode = "observation",
+    ) -> None:
         super().__init__()
+        self.features = features
         self.register_buffer("input_mean", th.as_tensor(np.asarray(mean, dtype=np.float32)))
         self.register_buffer("input_std", th.as_tensor(np.asarray(std, dtype=np.float32)))
         layers: list[nn.Module] = []
@@ -239,7 +303,7 @@ class Discriminator(nn.Module):
         self.net = nn.Sequential(*layers)
 
     def forward(self, observations: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        inputs = th.cat([observations, actions], dim=-1)
+        inputs = discriminator_features(observations, actions, self.features)
         return self.net((inputs - self.input_mean) / self.input_std).squeeze(-1)
 
     def reward(self, observations: FloatArray, actions: FloatArray) -> FloatArray:
@@ -261,10 +325,12 @@ def _tensor(array: NDArray[np.floating]) -> th.Tensor:
     return th.as_tensor(np.asarray(array, dtype=np.float32))
 
 
-def fit_normaliser(observations: FloatArray, actions: FloatArray, floor: float = 1e-3) -> tuple[FloatArray, FloatArray]:
-    """Mean and standard deviation ``(8,)`` of ``(observation, action)`` rows; std floored at
-    ``floor`` so a constant column does not divide by zero."""
-    inputs = np.concatenate([observations, actions], axis=1)
+def fit_normaliser(
+    observations: FloatArray, actions: FloatArray, features: FeatureMode = "observation", floor: float = 1e-3
+) -> tuple[FloatArray, FloatArray]:
+    """Mean and standard deviation of the :func:`discriminator_features` of ``(observation,
+    action)`` rows; std floored at ``floor`` so a constant column does not divide by zero."""
+    inputs = discriminator_features(_tensor(observations), _tensor(actions), features).numpy().astype(np.float64)
     return inputs.mean(axis=0), np.maximum(inputs.std(axis=0), floor)
 
 
@@ -458,11 +524,44 @@ class GailTrainer:
         self.callback = self.model._init_callback(None)
 
         self.expert_observations, self.expert_actions = expert_arrays(expert, hp.expert_actions)
-        mean, std = fit_normaliser(self.expert_observations, self.expert_actions)
+        mean, std = fit_normaliser(self.expert_observations, self.expert_actions, hp.d_features)
         th.manual_seed(config.seed)
-        self.discriminator = Discriminator(mean, std, hp.d_hidden)
+        self.discriminator = Discriminator(mean, std, hp.d_hidden, hp.d_features)
         self.d_optimizer = th.optim.Adam(self.discriminator.parameters(), lr=hp.d_learning_rate)
         self.iteration = 0
+
+    # -- behaviour cloning -------------------------------------------------------------------
+
+    def pretrain(self) -> dict[str, float]:
+        """Behaviour cloning before GAIL: ``bc_epochs`` epochs of Adam on the mean squared error
+        between the policy's mean action and the expert's (clipped) action, over shuffled
+        minibatches, as stable-baselines' ``pretrain`` did for continuous actions. Only the policy
+        net and ``action_net`` move (``log_std`` and the value net stay). Seeded by iteration 0's
+        seeds. Returns ``bc_loss_first`` / ``bc_loss_last`` (mean MSE of the first / last epoch)."""
+        hp = self.config.gail
+        if hp.bc_epochs == 0:
+            return {}
+        with torch_threads(self.threads):
+            seeds = iteration_seeds(self.config.seed, 0)
+            rng = np.random.default_rng(seeds["expert"])
+            policy = self.model.policy
+            parameters = list(policy.mlp_extractor.policy_net.parameters()) + list(policy.action_net.parameters())
+            optimizer = th.optim.Adam(parameters, lr=hp.bc_learning_rate)
+            observations, actions = _tensor(self.expert_observations), _tensor(self.expert_actions)
+            losses = []
+            for _ in range(hp.bc_epochs):
+                order = rng.permutation(observations.shape[0])
+                epoch = []
+                for start in range(0, order.size, hp.bc_batch_size):
+                    rows = th.as_tensor(order[start : start + hp.bc_batch_size])
+                    latent = policy.mlp_extractor.forward_actor(observations[rows])
+                    loss = F.mse_loss(policy.action_net(latent), actions[rows])
+                    optimizer.zero_grad()
+                    loss.backward()
+                    optimizer.step()
+                    epoch.append(float(loss.detach()))
+                losses.append(float(np.mean(epoch)))
+        return {"bc_loss_first": losses[0], "bc_loss_last": losses[-1]}
 
     # -- one iteration -----------------------------------------------------------------------
 
@@ -776,10 +875,13 @@ def train_teacher(
     schedule = config.snapshot_iterations()
     done = _completed_snapshots(out, len(schedule)) if found else []
     resumed_from = None
+    pretrain_stats: dict[str, float] = {}
     if done:
         tensors, meta = load_training_state(snapshot_dir(out, done[-1]))
         trainer.load_state(tensors, meta)
         resumed_from = trainer.iteration
+    else:
+        pretrain_stats = trainer.pretrain()
     metrics_path = out / METRICS_FILE
     metrics = _read_metrics(metrics_path, trainer.iteration)
     write_text_atomic(metrics_path, "".join(json.dumps(entry) + "\n" for entry in metrics))
@@ -804,6 +906,8 @@ def train_teacher(
     with open(metrics_path, "a", encoding="utf-8") as stream:
         while trainer.iteration < config.iterations:
             iteration_metrics = trainer.run_iteration(on_rollout)
+            if trainer.iteration == 1:
+                iteration_metrics.update(pretrain_stats)
             metrics.append(iteration_metrics)
             stream.write(json.dumps(iteration_metrics) + "\n")
             stream.flush()
@@ -844,6 +948,8 @@ __all__ = [
     "ExpertTargetEpisodes",
     "GailConfig",
     "GailTrainer",
+    "TEACHER_NOISE",
+    "TeacherEnvConfig",
     "TeacherTrainingConfig",
     "TrainingResult",
     "ZeroReward",

@@ -16,7 +16,8 @@ Two questions, both with the heuristic learner attached and coupled as in teache
   (:func:`scipy.stats.mannwhitneyu`; scikit-learn is not a dependency), ties counting one half.
 
 The teacher acts deterministically (its mean action clipped to the box), as it does when attached to
-a learner. Expert actions are clipped to the action box like in GAIL's default, so the discriminator
+a learner. The heuristic learner's noise defaults to teacher training's
+(:data:`~conbots_cli.gail.TEACHER_NOISE`: uniform, radius 3). Expert actions are clipped to the action box like in GAIL's default, so the discriminator
 cannot win on the few human moves larger than any teacher can make.
 
 Rollouts reproduce :class:`~conbots_cli.envs.TeacherEnv` exactly: episode ``i`` follows
@@ -72,9 +73,12 @@ def rollout_teacher(
 
     ``seeds[i]`` seeds episode ``i`` exactly as ``TeacherEnv.reset(seed=seeds[i],
     options={"target": targets[i]})`` would; ``env`` gives the coupling, noise and step scale
-    (default :class:`EnvConfig`'s). Episodes of equal length are stepped as one batch.
+    (default: teacher training's, :class:`~conbots_cli.gail.TeacherEnvConfig`). Episodes of equal length are stepped as one batch.
     """
-    env = env or EnvConfig()
+    if env is None:
+        from .gail import TeacherEnvConfig
+
+        env = TeacherEnvConfig()
     if len(targets) != len(seeds):
         raise ValueError(f"{len(targets)} targets but {len(seeds)} seeds")
     stiffness = env.coupling.resolve()
@@ -247,7 +251,9 @@ def discriminability(
     from .gail import expert_target_paths
 
     if env is None:
-        env = EnvConfig.model_validate({"coupling": {"modality": expert.modality}})
+        from .gail import TeacherEnvConfig
+
+        env = TeacherEnvConfig.model_validate({"coupling": {"modality": expert.modality}})
     targets = expert_target_paths(expert)
     trajectories = [pair for pair in expert.trajectories() if pair[0].shape[0] >= 2]
     rollouts = rollout_teacher(teacher, targets, [seed + i for i in range(len(targets))], env)

@@ -180,8 +180,8 @@ def teacher_card_command(
     """A teacher's quality: FC tracking with the heuristic learner, and how well a fresh
     discriminator tells it from the expert (held-out ROC AUC; 0.5 = indistinguishable)."""
     from .. import physics
-    from ..config import EnvConfig
     from ..expert import load_expert_dataset
+    from ..gail import TeacherEnvConfig
     from ..io import write_json_atomic
     from ..teacher_quality import teacher_summary
     from ..teachers import resolve_teacher
@@ -209,7 +209,7 @@ def teacher_card_command(
         coupling["stiffness"] = card["stiffness"]
     elif dataset is not None:
         coupling["modality"] = dataset.modality
-    env = EnvConfig.model_validate({"coupling": coupling})
+    env = TeacherEnvConfig.model_validate({"coupling": coupling})
     with console.status("evaluating the teacher…"):
         summary = teacher_summary(
             teacher, expert=dataset, env=env, episodes=episodes, seed=seed, discriminator_steps=discriminator_steps
