@@ -210,6 +210,11 @@ def test_cli_report_and_its_errors(run_dir: Path, tmp_path: Path, capsys):
 # The robustness hook
 
 
+def test_without_a_sweep_table_the_report_says_where_it_looked(built: report.ReportResult, run_dir: Path):
+    text = built.markdown.read_text(encoding="utf-8")
+    assert f"No robustness results in `{run_dir / 'robustness'}`" in text
+
+
 def test_robustness_section_from_a_sweep_table(run_dir: Path, tmp_path: Path):
     """A sweep table in RUN/robustness/: the run's rows once per (noise type, level), connected
     shifted up by 0.1. The run has units 1-3, not the paper's 4-5, so all its units are shown."""
@@ -238,9 +243,6 @@ def test_robustness_section_from_a_sweep_table(run_dir: Path, tmp_path: Path):
         (kind, level, unit) for kind, level in (("normal", 4.0), ("uniform", 8.0)) for unit in (0, 1, 2, 3)}
     assert all(r["n_connected"] == LEARNERS and r["n_alone"] == LEARNERS for r in fc)
     assert data["improvement"]["fc"]["n"] == len(fc)
-    # without a sweep table the section says where it would look
-    plain = report.build_report(run_dir, tmp_path / "plain").markdown.read_text(encoding="utf-8")
-    assert "No robustness results" in plain
 
 
 def test_robustness_section_values(tmp_path: Path):

@@ -155,7 +155,7 @@ def learning_curves_figure(
         raise ValueError("learning_curves_figure: no modality to draw")
     rows = 2 if distances else 1
     fig, axes = plt.subplots(
-        rows, len(modalities), figsize=(4.6 * len(modalities) + 0.6, 3.8 * rows), squeeze=False, sharex=True
+        rows, len(modalities), figsize=(4.6 * len(modalities) + 0.6, 3.8 + 3.0 * (rows - 1)), squeeze=False, sharex=True
     )
     for col, modality in enumerate(modalities):
         series = curves[modality]
@@ -165,6 +165,7 @@ def learning_curves_figure(
         if distances:
             _box_panel(axes[1][col], distances[modality], f"{task.upper()}, modality {modality}: raw distance",
                        ylabel="Fréchet distance (board units)", ylim=None)
+            axes[0][col].set_xlabel("")
         if col:
             for row in range(rows):
                 axes[row][col].set_ylabel("")

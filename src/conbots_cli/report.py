@@ -338,6 +338,8 @@ class TaskAnalysis:
     distance: dict[str, NDArray[np.float64]]
     baseline: dict[str, float | None]
     """Median per-learner similarity at unit 0 (untrained), per condition, when present."""
+    baseline_distance: dict[str, float | None]
+    """Median per-learner raw Fréchet distance at unit 0, per condition, when present."""
     threshold: float
     convergence_unit: int
     hypotheses: dict[str, Any] | None
@@ -361,6 +363,7 @@ class TaskAnalysis:
             "median_similarity": {c: [self.median(c, j) for j in range(len(self.units))] for c in self.similarity},
             "median_distance": {c: [self.median(c, j, "distance") for j in range(len(self.units))] for c in self.distance},
             "baseline_unit0_median_similarity": self.baseline,
+            "baseline_unit0_median_distance": self.baseline_distance,
             "h3_threshold": self.threshold,
             "h4_convergence_unit": self.convergence_unit,
             "hypotheses": self.hypotheses,
@@ -388,6 +391,7 @@ def analyse_task(
     similarity: dict[str, NDArray[np.float64]] = {}
     distance: dict[str, NDArray[np.float64]] = {}
     baseline: dict[str, float | None] = {}
+    baseline_distance: dict[str, float | None] = {}
     episodes = len(set(columns["episode"][mask].tolist()))
     for condition in CONDITIONS:
         kept, matrix, dropped = learner_matrix(
@@ -402,8 +406,10 @@ def analyse_task(
         if dropped:
             notes.append(f"{CONDITION_NAMES[condition]}: learner(s) {', '.join(map(str, dropped))} lack some unit and are left out")
         if 0 in all_units:
-            _, zero, _ = learner_matrix(columns, task=task, condition=condition, units=[0], modality=modality, coupling=coupling)
-            baseline[condition] = float(np.median(zero[:, 0])) if zero.shape[0] else None
+            for target, value in ((baseline, "similarity"), (baseline_distance, "distance")):
+                _, zero, _ = learner_matrix(columns, task=task, condition=condition, units=[0], modality=modality,
+                                            coupling=coupling, value=value)
+                target[condition] = float(np.median(zero[:, 0])) if zero.shape[0] else None
     hypotheses = None
     if not units:
         notes.append("no trained game unit (unit >= 1) in the scores table")
@@ -418,7 +424,7 @@ def analyse_task(
     if units and units != list(range(1, len(units) + 1)):
         notes.append(f"game units {units} are not 1..U: the tests number them by position")
     return TaskAnalysis(
-        task, modality, coupling, units, learners, similarity, distance, baseline,
+        task, modality, coupling, units, learners, similarity, distance, baseline, baseline_distance,
         info.h3_threshold, info.h4_convergence_unit, hypotheses, episodes, notes,
     )
 
@@ -499,7 +505,8 @@ def _h1_table(a: TaskAnalysis) -> Table:
     rows = []
     if a.baseline:
         rows.append((
-            "0 (untrained)", _num(a.baseline.get("alone")), _num(a.baseline.get("connected")), "—", "—", "—", "—", "—", "—",
+            "0 (untrained)", _num(a.baseline.get("alone")), _num(a.baseline.get("connected")), "—", "—", "—", "—",
+            _num(a.baseline_distance.get("alone"), ".2f"), _num(a.baseline_distance.get("connected"), ".2f"),
         ))
     for j, unit in enumerate(a.units):
         r = h1.get(j + 1)
@@ -850,6 +857,20 @@ def _quality_card(manifest: Mapping[str, Any], explicit: str | Path | None) -> t
     return None
 
 
+def _teacher_text(manifest: Mapping[str, Any]) -> str:
+    """``oracle``, or the teacher's kind, source and modality from the manifest, e.g. ``mlp from gail (LH)``."""
+    teacher = manifest.get("teacher") or {}
+    kind = teacher.get("kind") or teacher.get("spec") or "?"
+    if kind == "oracle":
+        return "`oracle` (the ideal tracker)"
+    text = f"`{kind}`"
+    if teacher.get("source"):
+        text += f" from {teacher['source']}"
+    if teacher.get("modality"):
+        text += f" ({teacher['modality']})"
+    return text
+
+
 def _scalars(data: Mapping[str, Any], prefix: str = "", limit: int = 60) -> list[tuple[str, str]]:
     out: list[tuple[str, str]] = []
     for key, value in data.items():
@@ -933,6 +954,7 @@ def build_report(
     letters: Sequence[str] | None = None,
     robustness: str | Path | None = None,
     teacher_card: str | Path | None = None,
+    title: str | None = None,
     progress: Progress | None = None,
 ) -> ReportResult:
     """Write the report of the run folder ``run`` into ``out`` (default ``RUN/report``).
@@ -942,7 +964,8 @@ def build_report(
     ``"none"``); ``letters`` names the WESL letters of Figure 3 (default: 6 spread over a–z);
     ``robustness`` is a robustness results table or folder (default ``RUN/robustness`` when it
     holds one); ``teacher_card`` is a teacher quality summary (JSON of ``conbots teacher-card``;
-    default: ``teacher-card.json`` beside the run's teacher, if any). Returns the files written.
+    default: ``teacher-card.json`` beside the run's teacher, if any); ``title`` heads the report
+    (default: the run folder's name). Returns the files written.
     """
     from . import figures
 
@@ -984,14 +1007,13 @@ def build_report(
             analyses.append(analyse_task(scores, task, modality, coupling=coupling, equal_var=equal_var, outliers=outliers))
 
     blocks: list[Block] = []
-    title = f"conbots report: {scores.root.name}"
+    title = title or f"conbots report: {scores.root.name}"
     blocks.append(Heading(1, title))
     cfg = scores.manifest.get("config", {})
     blocks.append(Para(
         f"Learners trained with the virtual teacher (**connected**, '+') and without it (**not connected**, "
         f"'−'), {cfg.get('learners', '?')} per condition, {cfg.get('units', '?')} game units of "
-        f"{cfg.get('steps_per_unit', '?')} steps, modality {run_modality or '?'}, teacher "
-        f"`{(scores.manifest.get('teacher') or {}).get('kind') or (scores.manifest.get('teacher') or {}).get('spec', '?')}`. "
+        f"{cfg.get('steps_per_unit', '?')} steps, modality {run_modality or '?'}, teacher: {_teacher_text(scores.manifest)}. "
         f"Tests: {options['test']}, outlier rule: {outliers}, α = {ALPHA}. Similarity is conbots' own scale "
         "(0–1, 1 = perfect; docs/scoring.md), not the paper's."
     ))

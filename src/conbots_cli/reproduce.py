@@ -163,12 +163,13 @@ PRESETS: dict[str, dict[str, Any]] = {
         "name": "quick",
         "description": (
             "A small end-to-end run (about 10 minutes on 2 cores): simulated recordings, a short GAIL "
-            "teacher, 6 learners per condition, 6 game units of 1500 steps, full FC and WESL evaluation sets."
+            "teacher (behaviour-cloning warm start), 6 learners per condition, 6 game units of 1500 steps, full FC "
+            "and WESL evaluation sets."
         ),
         "modality": "LH",
         "recordings": {"source": "simulate", "pairs": 4, "trials_per_modality": 5, "seed": 0},
         "teacher": {"kind": "gail", "timesteps": 92_160, "snapshots": 5, "seed": 0, "eval_episodes": 2,
-                    "card_episodes": 10, "card_discriminator_steps": 1000},
+                    "card_episodes": 10, "card_discriminator_steps": 1000, "gail": {"bc_epochs": 50}},
         "learners": {"learners": 6, "units": 6, "steps_per_unit": 1500, "seed": 0},
         "evaluation": {"tasks": ["fc", "wesl"], "seed": 0},
         "report": {"equal_var": False, "outliers": "none"},
@@ -177,13 +178,13 @@ PRESETS: dict[str, dict[str, Any]] = {
         "name": "paper",
         "description": (
             "The paper's protocol: LH, a GAIL teacher with the archives' hyper-parameters (300k steps, 10 "
-            "snapshots), 10 learners per condition, 10 game units of 1500 steps (the paper's H3 means imply "
-            "10 units), 50 FC and 26 WESL evaluation episodes per unit."
+            "snapshots; behaviour-cloning warm start), 10 learners per condition, 10 game units of 1500 steps "
+            "(the paper's H3 means imply 10 units), 50 FC and 26 WESL evaluation episodes per unit."
         ),
         "modality": "LH",
         "recordings": {"source": "simulate", "pairs": 10, "trials_per_modality": 10, "seed": 0},
         "teacher": {"kind": "gail", "timesteps": 300_000, "snapshots": 10, "seed": 0, "eval_episodes": 4,
-                    "card_episodes": 10, "card_discriminator_steps": 2000},
+                    "card_episodes": 10, "card_discriminator_steps": 2000, "gail": {"bc_epochs": 50}},
         "learners": {"learners": 10, "units": 10, "steps_per_unit": 1500, "seed": 0},
         "evaluation": {"tasks": ["fc", "wesl"], "seed": 0},
         "report": {"equal_var": False, "outliers": "none"},
@@ -612,6 +613,7 @@ class _Pipeline:
         self.ui.progress(None, "statistics and figures")
         result = build_report(self.out / "run", out_dir, equal_var=rc.equal_var, outliers=rc.outliers,
                               teacher_card=card if card.is_file() else None,
+                              title=f"conbots reproduce: {self.config.name} ({self.out.name})",
                               progress=lambda text: self.ui.advance(0, text))
         outputs = {name: _file_entry(self.out, path) for name, path in
                    (("markdown", result.markdown), ("html", result.html), ("json", result.json))}
