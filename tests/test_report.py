@@ -261,13 +261,16 @@ def test_robustness_section_values(tmp_path: Path):
 
     pa_csv.write_csv(pa.Table.from_pylist(rows), path)
     blocks, data = report.robustness_section(path)
-    medians = {(r["noise_level"]): (r["median_connected"], r["median_alone"]) for r in data["rows"]}
-    assert medians[4.0] == pytest.approx((0.8105, 0.5105))
-    assert medians[6.0] == pytest.approx((0.7105, 0.5105))
-    assert data["improvement"]["fc"]["mean"] == pytest.approx(0.25)
+    means = {(r["noise_level"]): (r["mean_connected"], r["mean_alone"], r["improvement"]) for r in data["rows"]}
+    assert means[4.0] == pytest.approx((0.8105, 0.5105, 0.3))
+    assert means[6.0] == pytest.approx((0.7105, 0.5105, 0.2))
+    assert data["improvement"]["fc"] == pytest.approx({"mean": 0.25, "sd": 0.05, "min": 0.2, "max": 0.3, "n": 2})
     md = report.render_markdown(blocks, tmp_path)
-    assert "| 4 | normal | 4 | 0.510 | 0.810 |" in md
-    assert "paper: mean 0.258" in md
+    assert "| 4 | normal | 4 | 0.510 | 0.810 | 0.300 |" in md
+    conn, alone = [0.8005, 0.8105, 0.8205], [0.5005, 0.5105, 0.5205]
+    p = stats.compare(conn, alone, hypothesis="robustness").p_value
+    assert f"| 4 | normal | 4 | 0.510 | 0.810 | 0.300 | {report._p(p)} | 3 / 3 | 0.62 | 0.91 |" in md
+    assert "paper: mean 0.258, SD 0.050" in md
     assert report.robustness_section(tmp_path / "absent") is None
     with pytest.raises(ConbotsError, match="noise_level"):
         bad = tmp_path / "bad.csv"

@@ -713,13 +713,18 @@ def robustness_section(
     such a file itself) in the schema of ``conbots evaluate``'s scores table
     (:data:`REQUIRED_COLUMNS`) plus the columns ``noise`` (``normal``/``uniform``/…) and
     ``noise_level``, which name each setting of the sweep: one row per (setting, learner, seed,
-    condition, modality, unit, task, episode). Typically the concatenation of the scores tables of
-    one learner run per (noise type, noise level). ``units`` defaults to the paper's game units 4
-    and 5 (:data:`ROBUSTNESS_UNITS`) where the table has them, else every unit it has. Per (task,
-    noise, level, unit) the
-    section shows the median per-learner similarity per condition, the t-test's p, and the
-    paper's values beside them; then the paper's summary (mean, min and max improvement of
-    connected over not connected, in similarity points) on this run's numbers.
+    condition, modality, unit, task, episode). ``conbots robustness`` writes exactly this
+    (``OUT/scores.parquet``); the concatenated scores tables of one learner run per setting work
+    too. ``units`` defaults to the paper's game units 4 and 5 (:data:`ROBUSTNESS_UNITS`) where the
+    table has them, else every unit it has. Rows evaluated with the teacher attached
+    (``coupling = teacher``) are used when there are any, else all rows.
+
+    Per (task, noise, level, unit): the mean (and median) over learners of the per-learner mean
+    similarity per condition, the t-test's p and the paper's values beside them. Then the paper's
+    summary on this run's rows: the improvement ``mean connected − mean not connected`` in
+    similarity points (the paper prints it in percent), its mean, standard deviation (population,
+    ddof 0, which reproduces the paper's 0.05 and 0.025 from its own tables), min and max — the
+    conventions of :mod:`conbots_cli.robustness`.
     """
     if source is None:
         return None
@@ -731,18 +736,23 @@ def robustness_section(
         if name not in columns:
             raise ConbotsError(f"{path}: a robustness table needs the column {name}")
     columns["noise_level"] = columns["noise_level"].astype(np.float64)
-    if "coupling" in columns:
-        keep = columns["coupling"] == "teacher"
+    coupling = "teacher" if "teacher" in set(columns["coupling"].tolist()) else None
+    if coupling is not None:
+        keep = columns["coupling"] == coupling
         columns = {k: v[keep] for k, v in columns.items()}
     blocks: list[Block] = [Heading(2, "Robustness (noise type × noise level)")]
-    data: dict[str, Any] = {"source": str(path), "rows": []}
+    data: dict[str, Any] = {"source": str(path), "coupling": coupling or "all", "rows": [], "improvement": {}}
     present = sorted(set(columns["unit"].tolist()))
     if units is None:
         units = [u for u in ROBUSTNESS_UNITS if u in present] or present
+    test_name = stats.ttest_name(equal_var)
+    blocks.append(Para(f"From `{path}`: per setting and game unit, the mean over learners of the per-learner mean "
+                       f"similarity (conbots scale), {test_name} of connected vs not connected; the paper's Tables 4–5 "
+                       "beside them (its scale)."))
     for task in list(dict.fromkeys(columns["task"].tolist())):
         paper = {(r.noise_type, float(r.noise_level), r.unit): r for r in paper_numbers.ROBUSTNESS_TABLES.get(task, ())}
-        settings = sorted({(str(n), float(l)) for n, l, t in zip(columns["noise"], columns["noise_level"], columns["task"]) if t == task},
-                          key=lambda s: (s[1], s[0]))
+        settings = sorted({(str(n), float(lv)) for n, lv, t in zip(columns["noise"], columns["noise_level"], columns["task"])
+                           if t == task}, key=lambda setting: (setting[1], setting[0]))
         rows, improvements = [], []
         for noise, level in settings:
             extra = {"noise": noise, "noise_level": level}
@@ -751,40 +761,47 @@ def robustness_section(
                 alone = learner_matrix(columns, task=task, condition="alone", units=[unit], extra=extra)[1][:, 0]
                 if conn.size == 0 and alone.size == 0:
                     continue
+                both = bool(conn.size and alone.size)
                 test = stats.compare(conn, alone, hypothesis="robustness", alternative="greater", equal_var=equal_var) \
-                    if conn.size and alone.size else None
-                mc = float(np.median(conn)) if conn.size else math.nan
-                ma = float(np.median(alone)) if alone.size else math.nan
-                if conn.size and alone.size:
+                    if both else None
+                mc = float(np.mean(conn)) if conn.size else math.nan
+                ma = float(np.mean(alone)) if alone.size else math.nan
+                if both:
                     improvements.append(mc - ma)
                 pr = paper.get((noise, level, unit))
-                rows.append((f"{level:g}", noise, str(unit), _num(ma), _num(mc), _p(test.p_value) if test else "—",
-                             f"{conn.size} / {alone.size}",
+                rows.append((f"{level:g}", noise, str(unit), _num(ma), _num(mc), _num(mc - ma) if both else "—",
+                             _p(test.p_value) if test else "—", f"{conn.size} / {alone.size}",
                              _num(pr.not_connected, ".2f") if pr else "—", _num(pr.connected, ".2f") if pr else "—"))
-                data["rows"].append({"task": task, "noise": noise, "noise_level": level, "unit": unit,
-                                     "median_alone": ma, "median_connected": mc,
-                                     "p_value": None if test is None else float(test.p_value),
-                                     "n_connected": int(conn.size), "n_alone": int(alone.size)})
+                data["rows"].append({
+                    "task": task, "noise": noise, "noise_level": level, "unit": unit,
+                    "mean_alone": ma, "mean_connected": mc,
+                    "median_alone": float(np.median(alone)) if alone.size else math.nan,
+                    "median_connected": float(np.median(conn)) if conn.size else math.nan,
+                    "improvement": mc - ma if both else math.nan,
+                    "p_value": None if test is None else float(test.p_value), "test": test_name,
+                    "n_connected": int(conn.size), "n_alone": int(alone.size),
+                })
         number = {"fc": "4", "wesl": "5"}.get(task, "4–5")
         blocks.append(Table(
-            ("noise level", "noise type", "game unit", "run: not connected", "run: connected", "run: p", "n+ / n−",
-             "paper: not connected", "paper: connected"),
+            ("noise level", "noise type", "game unit", "run: not connected", "run: connected", "run: improvement",
+             "run: p", "n+ / n−", "paper: not connected", "paper: connected"),
             tuple(rows),
-            f"{task.upper()}: median per-learner similarity per setting, in the form of the paper's Table {number} "
-            "(run: conbots scale; paper: the paper's scale).",
+            f"{task.upper()}: in the form of the paper's Table {number} (run: conbots scale, means over learners; "
+            "paper: the paper's scale). The paper calls the noise level 'variance'; it is the standard deviation.",
         ))
         if improvements:
             imp = np.asarray(improvements)
+            summary = {"mean": float(imp.mean()), "sd": float(imp.std(ddof=0)), "min": float(imp.min()),
+                       "max": float(imp.max()), "n": int(imp.size)}
+            line = (f"{task.upper()} improvement (mean connected − mean not connected, similarity points) over "
+                    f"{imp.size} comparisons: mean {summary['mean']:.3f}, SD {summary['sd']:.3f} (ddof 0), min "
+                    f"{summary['min']:.3f}, max {summary['max']:.3f}")
             ps = paper_numbers.ROBUSTNESS_SUMMARY.get(task)
-            line = (f"{task.upper()} improvement (median connected − median not connected, similarity points): mean "
-                    f"{imp.mean():.3f}, SD {imp.std(ddof=1) if imp.size > 1 else math.nan:.3f}, min {imp.min():.3f}, "
-                    f"max {imp.max():.3f} over {imp.size} comparisons")
             if ps:
                 line += (f"; the paper: mean {ps['mean_improvement_pct'] / 100:.3f}, SD {ps['sd']:.3f}, min "
                          f"{ps['min_improvement_pct'] / 100:.3f}, max {ps['max_improvement_pct'] / 100:.3f} (its scale).")
             blocks.append(Para(line))
-            data.setdefault("improvement", {})[task] = {"mean": float(imp.mean()), "min": float(imp.min()),
-                                                        "max": float(imp.max()), "n": int(imp.size)}
+            data["improvement"][task] = summary
     return blocks, data
 
 
