@@ -160,6 +160,20 @@ def test_torch_threads_is_restored() -> None:
     assert th.get_num_threads() == before
 
 
+def test_behaviour_cloning_fits_the_expert_mean(expert: ExpertDataset) -> None:
+    config = TeacherTrainingConfig.model_validate({**TINY, "gail": {**TINY["gail"], "bc_epochs": 30}})
+    trainer = GailTrainer(config, expert)
+    log_std = trainer.model.policy.log_std.detach().clone()
+    before = np.mean((trainer.teacher().mean(trainer.expert_observations) - trainer.expert_actions) ** 2)
+    stats = trainer.pretrain()
+    after = np.mean((trainer.teacher().mean(trainer.expert_observations) - trainer.expert_actions) ** 2)
+    assert stats["bc_loss_last"] < stats["bc_loss_first"]
+    assert after < 0.9 * before
+    th.testing.assert_close(trainer.model.policy.log_std.detach(), log_std)  # only the mean moves
+    off = GailTrainer(TeacherTrainingConfig.model_validate({**TINY, "gail": {**TINY["gail"], "bc_epochs": 0}}), expert)
+    assert off.pretrain() == {}
+
+
 def test_iteration_seeds_differ_and_repeat() -> None:
     assert iteration_seeds(0, 1) == iteration_seeds(0, 1)
     assert iteration_seeds(0, 1) != iteration_seeds(0, 2)
@@ -184,6 +198,7 @@ def test_small_run_writes_snapshots_metrics_and_a_loadable_teacher(tmp_path: Pat
     out = tmp_path / "run"
     lines = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
     assert [line["iteration"] for line in lines] == [1, 2, 3]
+    assert "bc_loss_last" in lines[0] and "bc_loss_last" not in lines[1]  # the warm start, once
     for key in ("d_expert_accuracy", "d_generator_accuracy", "gail_reward_mean", "tracking_similarity", "kl"):
         assert all(np.isfinite(line[key]) for line in lines), key
     assert [p.name for p in result.snapshot_dirs] == ["01", "02", "03"]

@@ -41,10 +41,11 @@ randomly chosen expert trajectory (the human pairs did not follow the FC cursor:
 move faster and over a wider part of the board), so generator and expert see the same task; with
 ``"task"`` the episodes are the configured task's (FC) training episodes.
 
-Behaviour-cloning warm start (``bc_epochs``, off by default): before the first iteration the
+Behaviour-cloning warm start (``bc_epochs``, 10 by default; 0 turns it off): before the first iteration the
 policy's mean is fitted to the expert actions by mean squared error, as stable-baselines'
 ``pretrain`` (which the archives' ``ExpertDataset`` was built for) did. Whether the paper's authors
-used it is not recorded; see ``docs/teacher.md`` for why the project's presets do.
+used it is not recorded; ``docs/teacher.md`` shows why the project does: without it a run on the
+simulated data lost the target in its first iterations and never found it again.
 
 Determinism and resume: every iteration derives its own seeds from ``(seed, iteration)`` and
 resets the environment at its start, so an iteration's result depends only on the state at its
@@ -129,7 +130,7 @@ class GailConfig(StrictModel):
         "expert", description="replay the expert trajectories' target paths, or the task's episodes"
     )
     bc_epochs: int = Field(
-        0, ge=0, description="behaviour-cloning epochs before GAIL (stable-baselines' pretrain); 0 = none"
+        10, ge=0, description="behaviour-cloning epochs before GAIL (stable-baselines' pretrain); 0 = none"
     )
     bc_batch_size: int = Field(64, ge=1, description="behaviour-cloning minibatch")
     bc_learning_rate: float = Field(1e-3, gt=0, description="behaviour-cloning Adam step")
