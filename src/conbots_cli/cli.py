@@ -30,6 +30,8 @@ app = typer.Typer(
 )
 
 error_console = Console(stderr=True, highlight=False, soft_wrap=True)
+INTERRUPTED = 130
+INTERRUPTED_MESSAGE = "[bold red]interrupted[/]: finished work is kept; rerun the same command to resume"
 
 
 def _version_callback(value: bool) -> None:
@@ -75,18 +77,17 @@ def main(argv: list[str] | None = None) -> int:
         error_console.print("[bold red]aborted[/]")
         return 130
     except KeyboardInterrupt:
-        error_console.print("[bold red]interrupted[/]: finished work is kept; rerun the command to resume")
-        return 130
-    except Exception as exc:  # click usage errors
-        import click
-
-        if isinstance(exc, click.exceptions.UsageError):
-            exc.show()
-            return 2
-        if isinstance(exc, click.exceptions.ClickException):
+        error_console.print(INTERRUPTED_MESSAGE)
+        return INTERRUPTED
+    except Exception as exc:
+        # Usage errors: click's ClickException, which recent typer releases vendor under another
+        # module, so it is recognised by its interface rather than by class.
+        if callable(getattr(exc, "show", None)) and isinstance(getattr(exc, "exit_code", None), int):
             exc.show()
             return exc.exit_code
         raise
+    if result == INTERRUPTED:  # typer turns Ctrl-C into a silent Exit(130)
+        error_console.print(INTERRUPTED_MESSAGE)
     return result if isinstance(result, int) else 0
 
 
