@@ -7,15 +7,37 @@ the file. Every model forbids unknown keys so that a typo is an error, not a sil
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Literal, TypeVar
+from typing import Annotated, Any, Literal, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, field_validator
 
 from . import physics
 from .errors import ConbotsError
 from .io import read_config_file
 
 NoiseName = Literal["normal", "uniform", "uniform-redraw", "none"]
+
+
+def _check_modality(value: str) -> str:
+    name = value.upper()
+    if name not in physics.MODALITIES:
+        raise ValueError(f"unknown modality {value!r}, expected one of {', '.join(physics.MODALITIES)}")
+    return name
+
+
+def _check_offset(value: str | float) -> str | float:
+    if isinstance(value, str) and value not in ("constant", "random"):
+        try:
+            return float(value)
+        except ValueError:
+            raise ValueError(f"offset {value!r}: expected 'constant', 'random' or a number") from None
+    return value
+
+
+Modality = Annotated[str, AfterValidator(_check_modality)]
+"""A modality name (HH, LL, HL, LH; case-insensitive, stored upper-case)."""
+Offset = Annotated[str | float, BeforeValidator(_check_offset)]
+"""An FC offset strategy: ``constant`` (α = 3), ``random``, or a number (α itself)."""
 
 
 class StrictModel(BaseModel):
@@ -27,18 +49,10 @@ class StrictModel(BaseModel):
 class CouplingConfig(StrictModel):
     """The virtual spring: a modality name or explicit stiffness values (teacher, learner)."""
 
-    modality: str = Field("LH", description="HH, LL, HL or LH (first letter: on the teacher)")
+    modality: Modality = Field("LH", description="HH, LL, HL or LH (first letter: on the teacher)")
     stiffness: tuple[float, float] | None = Field(
         None, description="explicit (teacher, learner) stiffness, N/m / 100; overrides modality"
     )
-
-    @field_validator("modality")
-    @classmethod
-    def _known_modality(cls, value: str) -> str:
-        name = value.upper()
-        if name not in physics.MODALITIES:
-            raise ValueError(f"unknown modality {value!r}, expected one of {', '.join(physics.MODALITIES)}")
-        return name
 
     @field_validator("stiffness")
     @classmethod
@@ -73,17 +87,7 @@ class EnvConfig(StrictModel):
     connected: bool = True
     noise: NoiseConfig = Field(default_factory=NoiseConfig)
     step_scale: float = Field(1.0, gt=0, description="learner's mitigation factor c")
-    offset: str | float = Field("constant", description="FC offset: constant (α = 3), random, or a number")
-
-    @field_validator("offset")
-    @classmethod
-    def _offset(cls, value: str | float) -> str | float:
-        if isinstance(value, str) and value not in ("constant", "random"):
-            try:
-                return float(value)
-            except ValueError:
-                raise ValueError(f"offset {value!r}: expected 'constant', 'random' or a number") from None
-        return value
+    offset: Offset = Field("constant", description="FC offset: constant (α = 3), random, or a number")
 
 
 Model = TypeVar("Model", bound=BaseModel)

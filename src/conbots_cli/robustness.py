@@ -74,7 +74,7 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from . import plugins, runs
-from .config import CouplingConfig, NoiseConfig, StrictModel
+from .config import CouplingConfig, NoiseConfig, Offset, StrictModel
 from .errors import ConbotsError
 from .executors import Executor
 from .io import atomic_path, write_json_atomic, write_text_atomic
@@ -141,7 +141,7 @@ class RobustnessConfig(StrictModel):
     eval_seed: int = Field(0, ge=0)
     eval_coupling: Literal["teacher", "none"] = "teacher"
     step_scale: float = Field(1.0, gt=0)
-    offset: str | float = "constant"
+    offset: Offset = "constant"
     paired_seeds: bool = True
     a2c: A2CConfig = Field(default_factory=A2CConfig)
 
@@ -226,16 +226,6 @@ class RobustnessConfig(StrictModel):
             if count < 1:
                 raise ValueError(f"episodes for {name!r}: {count}: expected >= 1")
         return {name.lower(): count for name, count in sorted(value.items())}
-
-    @field_validator("offset")
-    @classmethod
-    def _offset(cls, value: str | float) -> str | float:
-        if isinstance(value, str) and value not in ("constant", "random"):
-            try:
-                return float(value)
-            except ValueError:
-                raise ValueError(f"offset {value!r}: expected 'constant', 'random' or a number") from None
-        return value
 
     @model_validator(mode="after")
     def _consistent(self) -> RobustnessConfig:
