@@ -15,6 +15,7 @@ from conbots_cli.commands import reproduce as reproduce_command
 from conbots_cli.errors import ConbotsError
 
 REPO = Path(__file__).resolve().parents[1]
+HH_ARCHIVE = REPO.parent / "shared" / "reference" / "sax-eaai24" / "HH_teacher.zip"
 
 MICRO = {
     "name": "micro",
@@ -167,3 +168,20 @@ def test_micro_pipeline_with_gail_through_the_cli(tmp_path: Path, capsys):
     assert "Teacher quality (teacher-card.json)" in text and "The teacher's own card (teacher.json)" in text
     assert main(["reproduce", "--config", str(path), "--out", str(out), "--workers", "1"]) == 0
     assert "(0 stages run, 6 reused)" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+@pytest.mark.archives
+@pytest.mark.skipif(not HH_ARCHIVE.is_file(), reason="needs ../shared/reference/sax-eaai24/HH_teacher.zip")
+def test_archive_source_takes_the_archives_modality(tmp_path: Path):
+    """--archive: the published demonstrations become the expert data; the archive is HH, so the
+    pipeline (and the report) run HH and say so."""
+    data = {**MICRO, "recordings": {"source": "archive", "path": str(HH_ARCHIVE)}}
+    out = tmp_path / "out"
+    result = reproduce.run_pipeline(config(data), out)
+    assert result.status["recordings"] == "skipped" and result.status["expert"] == "done"
+    assert any("uses modality HH instead of LH" in note for note in result.notes)
+    manifest = json.loads((out / "run" / "manifest.json").read_text())
+    assert manifest["config"]["env"]["coupling"]["modality"] == "HH"
+    text = (out / "report" / "report.md").read_text()
+    assert "note: the archive holds HH demonstrations" in text and "modality HH" in text

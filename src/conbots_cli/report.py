@@ -972,6 +972,7 @@ def build_report(
     robustness: str | Path | None = None,
     teacher_card: str | Path | None = None,
     title: str | None = None,
+    notes: Sequence[str] = (),
     progress: Progress | None = None,
 ) -> ReportResult:
     """Write the report of the run folder ``run`` into ``out`` (default ``RUN/report``).
@@ -982,7 +983,8 @@ def build_report(
     ``robustness`` is a robustness results table or folder (default ``RUN/robustness`` when it
     holds one); ``teacher_card`` is a teacher quality summary (JSON of ``conbots teacher-card``;
     default: ``teacher-card.json`` beside the run's teacher, if any); ``title`` heads the report
-    (default: the run folder's name). Returns the files written.
+    (default: the run folder's name); ``notes`` are shown with the report's own notes (e.g. the
+    pipeline's). Returns the files written.
     """
     from . import figures
 
@@ -1005,7 +1007,7 @@ def build_report(
     keep = columns["coupling"] == coupling
     tasks = list(dict.fromkeys(columns["task"][keep].tolist()))
     installed = plugins.get_registry().names
-    notes: list[str] = []
+    notes: list[str] = list(notes)
     for task in [t for t in tasks if t not in installed]:
         notes.append(f"task {task} is in the scores table but its plugin is not installed: left out")
     tasks = [t for t in tasks if t in installed]
@@ -1034,6 +1036,9 @@ def build_report(
         f"Tests: {options['test']}, outlier rule: {outliers}, α = {ALPHA}. Similarity is conbots' own scale "
         "(0–1, 1 = perfect; docs/scoring.md), not the paper's."
     ))
+
+    if notes:
+        blocks.append(Bullets(tuple(f"note: {n}" for n in notes)))
 
     # Summary of verdicts.
     summary_rows = []
@@ -1120,8 +1125,6 @@ def build_report(
                            "expected table); the paper's Tables 4–5 are in report.json."))
 
     blocks.extend(_provenance(scores, options))
-    if notes:
-        blocks.append(Bullets(tuple(f"note: {n}" for n in notes)))
 
     say("writing report.md, report.html, report.json")
     md_path, html_path, json_path = out_dir / "report.md", out_dir / "report.html", out_dir / "report.json"

@@ -614,6 +614,7 @@ class _Pipeline:
         result = build_report(self.out / "run", out_dir, equal_var=rc.equal_var, outliers=rc.outliers,
                               teacher_card=card if card.is_file() else None,
                               title=f"conbots reproduce: {self.config.name} ({self.out.name})",
+                              notes=self.result.notes,
                               progress=lambda text: self.ui.advance(0, text))
         outputs = {name: _file_entry(self.out, path) for name, path in
                    (("markdown", result.markdown), ("html", result.html), ("json", result.json))}
