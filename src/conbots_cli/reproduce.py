@@ -40,8 +40,7 @@ from typing import Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from . import physics
-from .config import NoiseConfig, StrictModel, build_config
+from .config import Modality, NoiseConfig, Offset, StrictModel, build_config
 from .errors import ConbotsError
 from .gail import GailConfig
 from .io import sha256_file, write_json_atomic
@@ -109,7 +108,7 @@ class LearnersStageConfig(StrictModel):
     seed: int = Field(0, ge=0)
     noise: NoiseConfig = Field(default_factory=NoiseConfig)
     step_scale: float = Field(1.0, gt=0)
-    offset: str | float = "constant"
+    offset: Offset = "constant"
     paired_seeds: bool = True
     a2c: A2CConfig = Field(default_factory=A2CConfig)
 
@@ -141,20 +140,12 @@ class ReproduceConfig(StrictModel):
 
     name: str = "custom"
     description: str = ""
-    modality: str = Field("LH", description="HH, LL, HL or LH (first letter: on the teacher); the paper's main one is LH")
+    modality: Modality = Field("LH", description="HH, LL, HL or LH (first letter: on the teacher); the paper's main one is LH")
     recordings: RecordingsConfig = Field(default_factory=RecordingsConfig)
     teacher: TeacherStageConfig = Field(default_factory=TeacherStageConfig)
     learners: LearnersStageConfig = Field(default_factory=LearnersStageConfig)
     evaluation: EvaluationStageConfig = Field(default_factory=EvaluationStageConfig)
     report: ReportStageConfig = Field(default_factory=ReportStageConfig)
-
-    @field_validator("modality")
-    @classmethod
-    def _known_modality(cls, value: str) -> str:
-        name = value.upper()
-        if name not in physics.MODALITIES:
-            raise ValueError(f"unknown modality {value!r}, expected one of {', '.join(physics.MODALITIES)}")
-        return name
 
 
 #: The presets, as config data (``examples/<name>.toml`` hold the same).
