@@ -655,7 +655,12 @@ def _letter_names(count: int) -> list[str]:
         return [f"episode {i}" for i in range(count)]
 
 
-def _letter_drawings(scores: RunScores, a: TaskAnalysis, letters: Sequence[str] | None):
+def _letter_drawings(
+    scores: RunScores, a: TaskAnalysis, letters: Sequence[str] | None
+) -> tuple[list[Any], int | None, str | None]:
+    """The letters of Figure 3 B from ``RUN/paths/<task>-<coupling>.npz``: ``(drawings, unit,
+    note)``; ``drawings`` are :class:`conbots_cli.figures.LetterDrawing` of one connected and one
+    lone learner (:func:`_choose_learner`) at the last unit, ``note`` says why there are none."""
     from .figures import LetterDrawing
 
     npz_path = scores.root / "paths" / f"{a.task}-{a.coupling}.npz"
