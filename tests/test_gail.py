@@ -20,6 +20,7 @@ from conbots_cli.gail import (
     TeacherTrainingConfig,
     _tensor,
     bernoulli_entropy,
+    discriminator_features,
     discriminator_loss,
     expert_target_paths,
     fit_normaliser,
@@ -107,6 +108,20 @@ def test_bernoulli_entropy_and_loss_values() -> None:
     loss, stats = discriminator_loss(discriminator, zeros6, zeros2, zeros6, zeros2, 0.5)
     assert float(loss.detach()) == pytest.approx(2 * np.log(2) - 0.5 * np.log(2), rel=1e-6)
     assert stats["d_entropy"] == pytest.approx(np.log(2), rel=1e-6)
+
+
+def test_discriminator_features() -> None:
+    # Teacher at (30, 30), learner at (33, 30), target at (30, 36); action (1, -1).
+    observations = th.tensor([[30.0, 30.0, 33.0, 30.0, 30.0, 36.0]]) / 60.0
+    actions = th.tensor([[1.0, -1.0]])
+    relative = discriminator_features(observations, actions, "relative")
+    th.testing.assert_close(relative, th.tensor([[0.0, 6.0, 3.0, 0.0, 1.0, -1.0]]))
+    raw = discriminator_features(observations, actions, "observation")
+    th.testing.assert_close(raw, th.cat([observations, actions], dim=-1))
+    both = discriminator_features(observations, actions, "both")
+    th.testing.assert_close(both, th.cat([observations, relative], dim=-1))
+    mean, std = fit_normaliser(observations.numpy().repeat(3, 0), actions.numpy().repeat(3, 0), "relative")
+    assert mean.shape == (6,) and (std == 1e-3).all()  # constant columns: the floor
 
 
 def test_expert_target_paths_are_the_observed_targets(expert: ExpertDataset) -> None:

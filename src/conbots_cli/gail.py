@@ -120,7 +120,7 @@ class GailConfig(StrictModel):
     d_learning_rate: float = Field(1e-3, gt=0, description="discriminator Adam step (archives: d_stepsize 3e-4)")
     d_hidden: tuple[int, int] = Field((100, 100), description="discriminator tanh layers (hidden_size_adversary)")
     d_entropy_coef: float = Field(0.001, ge=0, description="discriminator entropy bonus (adversary_entcoeff)")
-    d_features: Literal["relative", "observation"] = Field(
+    d_features: Literal["relative", "observation", "both"] = Field(
         "relative", description="discriminator input: relative geometry (default) or the raw observation"
     )
     expert_actions: Literal["clip", "raw"] = Field(
@@ -256,7 +256,7 @@ def make_teacher_env(config: TeacherTrainingConfig, expert: ExpertDataset) -> gy
 # Discriminator
 
 
-FeatureMode = Literal["relative", "observation"]
+FeatureMode = Literal["relative", "observation", "both"]
 
 
 def discriminator_features(observations: th.Tensor, actions: th.Tensor, mode: FeatureMode) -> th.Tensor:
@@ -267,13 +267,17 @@ def discriminator_features(observations: th.Tensor, actions: th.Tensor, mode: Fe
     * ``"relative"``: ``(Ψ − Υ, Λ − Υ, action)`` in board units: where the target and the learner
       are *seen from the teacher*, and its move. The human teachers differ from a poor generator in
       this relative geometry (a move toward the target, a distance of about 2 units), which the
-      absolute observation buries under positions spread over the whole board.
+      absolute observation buries under positions spread over the whole board;
+    * ``"both"``: ``(observation, Ψ − Υ, Λ − Υ, action)``, ``(n, 12)``.
     """
     if mode == "observation":
         return th.cat([observations, actions], dim=-1)
     board = observations * physics.BOARD_SIZE
     teacher = board[..., 0:2]
-    return th.cat([board[..., 4:6] - teacher, board[..., 2:4] - teacher, actions], dim=-1)
+    relative = th.cat([board[..., 4:6] - teacher, board[..., 2:4] - teacher, actions], dim=-1)
+    if mode == "relative":
+        return relative
+    return th.cat([observations, relative], dim=-1)
 
 
 class Discriminator(nn.Module):
