@@ -308,3 +308,25 @@ def test_cli_trains_and_resumes(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert "--resume" in _one_line_error(capsys, argv)
     assert main([*argv, "--resume"]) == 0
     assert "resumed after iteration 3" in capsys.readouterr().out
+
+
+def test_cli_trains_from_a_recording(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from conbots_cli.simulate import write_simulated_recording
+
+    recording = tmp_path / "recording.csv"
+    write_simulated_recording(recording, pairs=1, trials_per_modality=2, seed=0)
+    config = tmp_path / "tiny.json"
+    config.write_text(json.dumps({k: v for k, v in TINY.items() if k != "env"}))
+    out = tmp_path / "run"
+    base = ["train-teacher", "--recordings", str(recording), "--out", str(out), "--config", str(config)]
+    several = _one_line_error(capsys, base)
+    assert "--modality" in several  # the recording holds all four modalities
+    assert main([*base, "--modality", "lh"]) == 0
+    assert (out / "expert" / "expert_LH.npz").is_file()
+    teacher = load_teacher(out / "teacher")
+    assert teacher.card["modality"] == "LH" and teacher.card["stiffness"] == [0.6, 1.8]
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["data_source"] == "simulated"
+    # Resuming re-uses the import (same checksum), so the finished run is recognised.
+    assert main([*base, "--modality", "LH", "--resume"]) == 0
+    assert "resumed after iteration 3" in capsys.readouterr().out

@@ -22,20 +22,37 @@ console = Console(highlight=False)
 
 
 def _expert_from_recordings(recordings: Path, out: Path, modality: str | None) -> Path:
-    """Run the record-import stage on ``recordings`` into ``out/expert/``; the modality's file."""
+    """Run the record-import stage on ``recordings`` into ``out/expert/``; the modality's file.
+
+    An import already in ``out/expert/`` of the same recording (same SHA-256) is reused, so that a
+    resumed run sees the very same expert file (a fresh ``.npz`` has new zip timestamps, hence a
+    new checksum).
+    """
+    from ..io import sha256_file
     from ..recordings import dataset_file_name, import_recording
 
-    result = import_recording(recordings, out / "expert", command={"by": "train-teacher", "recordings": str(recordings)})
-    available = sorted(result.datasets)
+    if not recordings.is_file():
+        raise ConbotsError(f"recordings {recordings}: not found")
+    folder = out / "expert"
+    available: list[str] = []
+    try:
+        previous = json.loads((folder / "manifest.json").read_text(encoding="utf-8"))
+        if previous.get("source", {}).get("sha256") == sha256_file(recordings):
+            available = sorted(m for m, entry in previous.get("datasets", {}).items() if (folder / entry["file"]).is_file())
+    except (OSError, ValueError, AttributeError, KeyError, TypeError):
+        available = []
+    if not available:
+        result = import_recording(recordings, folder, command={"by": "train-teacher", "recordings": str(recordings)})
+        available = sorted(result.datasets)
     if modality is None:
         if len(available) != 1:
             raise ConbotsError(
                 f"recordings {recordings}: hold modalities {', '.join(available)}; choose one with --modality"
             )
         modality = available[0]
-    if modality not in result.datasets:
+    if modality not in available:
         raise ConbotsError(f"recordings {recordings}: no {modality} trials (found {', '.join(available) or 'none'})")
-    return out / "expert" / dataset_file_name(modality)
+    return folder / dataset_file_name(modality)
 
 
 def _coupling_given(config: Path | None) -> bool:
