@@ -8,8 +8,9 @@ did per loop:
    :class:`~conbots_cli.envs.TeacherEnv` (the teacher is the agent, the heuristic learner is attached
    and coupled by the modality's springs), replace their rewards by the GAIL reward of the current
    discriminator, recompute GAE advantages, and take one TRPO step (:meth:`sb3_contrib.TRPO.train`).
-2. ``d_step`` (1) Adam step(s) of the discriminator on the last rollout's transitions against as many
-   expert transitions drawn without replacement from the expert dataset.
+2. ``d_step`` Adam steps of the discriminator (16 by default; the archives: 1) on the last
+   rollout's transitions, split in ``d_step`` batches, each against as many expert transitions
+   drawn without replacement from the expert dataset.
 
 Sign convention: the discriminator's output ``D(s, a) = sigmoid(logit)`` is the probability that the
 transition ``(s, a)`` is the *expert's* (expert label 1, generator label 0). The generator's reward
@@ -27,9 +28,9 @@ before ``train()``. The environment's own reward (a distance diagnostic) is neve
 
 Discriminator input (``d_features``): by default the *relative* geometry ``(Ψ − Υ, Λ − Υ,
 action)`` in board units (where target and learner are seen from the teacher, and its move);
-``"observation"`` gives the archives' ``(observation (6,), action (2,))``. Either is normalised with
-the mean and standard deviation of the *expert* data (fitted once, stored with the discriminator). A fixed, expert-fitted
-normaliser keeps the reward function from drifting with the generator's data (the archives used a
+``"observation"`` gives the archives' ``(observation (6,), action (2,))``, ``"both"`` the two
+together. The features are normalised with the mean and standard deviation of the *expert* data
+(fitted once, stored with the discriminator). A fixed, expert-fitted normaliser keeps the reward function from drifting with the generator's data (the archives used a
 running mean over both) and makes resuming trivial. Generator actions are the *executed* ones,
 clipped to the action box [−2, 2]. Expert actions are the recorded teacher displacements, whole
 numbers up to ±5 in the archives (under 1 % of them leave the box); with ``expert_actions="clip"``
@@ -41,8 +42,8 @@ randomly chosen expert trajectory (the human pairs did not follow the FC cursor:
 move faster and over a wider part of the board), so generator and expert see the same task; with
 ``"task"`` the episodes are the configured task's (FC) training episodes.
 
-Behaviour-cloning warm start (``bc_epochs``, 10 by default; 0 turns it off): before the first iteration the
-policy's mean is fitted to the expert actions by mean squared error, as stable-baselines'
+Behaviour-cloning warm start (``bc_epochs``, 10 by default; 0 turns it off): before the first
+iteration the policy's mean is fitted to the expert actions by mean squared error, as stable-baselines'
 ``pretrain`` (which the archives' ``ExpertDataset`` was built for) did. Whether the paper's authors
 used it is not recorded; ``docs/teacher.md`` shows why the project does: without it a run on the
 simulated data lost the target in its first iterations and never found it again.
