@@ -357,3 +357,23 @@ def test_renderers_escape_and_link(tmp_path: Path):
     assert "<h1>T &lt;x&gt;</h1>" in page and "<strong>b</strong>" in page and "<code>c</code>" in page
     assert "&lt;b&gt;" in page and "<pre>x &lt; y</pre>" in page and "data:image/png;base64,iVBOR" in page
     assert report._json_safe({"a": [float("nan"), float("-inf"), np.float64(1.5)]}) == {"a": ["nan", "-inf", 1.5]}
+
+
+def test_h3_threshold_and_h4_unit_overrides_reach_the_tests_and_are_stated(run_dir: Path, tmp_path: Path, capsys):
+    rows = scores_rows(run_dir)
+    conn, alone = own_matrix(rows, "fc", "connected"), own_matrix(rows, "fc", "alone")
+    low = float(np.median(conn))  # a threshold some learners cross
+    assert main(["report", str(run_dir), "--out", str(tmp_path / "o"), "--threshold", f"fc={low}",
+                 "--convergence-unit", "fc=0"]) == 0
+    data = json.loads((tmp_path / "o" / "report.json").read_text())
+    fc = next(t for t in data["tasks"] if t["task"] == "fc")
+    expected = stats.h3_first_crossing(conn, alone, low)
+    assert fc["hypotheses"]["H3"]["threshold"] == pytest.approx(low)
+    assert fc["hypotheses"]["H3"]["mean_conn"] == pytest.approx(expected.mean_conn)
+    assert fc["hypotheses"]["H4"]["convergence_unit"] == 0
+    assert f"fc: H3 threshold set to {low:g}" in (tmp_path / "o" / "report.md").read_text()
+    capsys.readouterr()
+    assert main(["report", str(run_dir), "--out", str(tmp_path / "bad"), "--threshold", "fc"]) == 2
+    assert "--threshold 'fc': expected TASK=FLOAT" in capsys.readouterr().err
+    assert main(["report", str(run_dir), "--out", str(tmp_path / "bad"), "--threshold", "shapes=0.3"]) == 2
+    assert "override for task 'shapes'" in capsys.readouterr().err

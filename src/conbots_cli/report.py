@@ -379,10 +379,18 @@ def analyse_task(
     coupling: str = "teacher",
     equal_var: bool = False,
     outliers: str = "none",
+    threshold: float | None = None,
+    convergence_unit: int | None = None,
 ) -> TaskAnalysis:
-    """Per-learner matrices and H1–H4 for one task and modality (see the module docstring)."""
+    """Per-learner matrices and H1–H4 for one task and modality (see the module docstring).
+
+    ``threshold`` and ``convergence_unit`` override the task's own H3 threshold and H4
+    convergence unit (``None``: the plugin's values).
+    """
     columns = scores.columns
     info = plugins.get_task(task).info
+    threshold = info.h3_threshold if threshold is None else float(threshold)
+    convergence_unit = info.h4_convergence_unit if convergence_unit is None else int(convergence_unit)
     mask = (columns["task"] == task) & (columns["modality"] == modality) & (columns["coupling"] == coupling)
     all_units = sorted(set(columns["unit"][mask].tolist()))
     units = [u for u in all_units if u >= 1]
@@ -416,7 +424,7 @@ def analyse_task(
     elif all(c in similarity and similarity[c].shape[0] >= 1 for c in CONDITIONS):
         hypotheses = stats.hypotheses_report(
             similarity["connected"], similarity["alone"],
-            threshold=info.h3_threshold, convergence_unit=info.h4_convergence_unit,
+            threshold=threshold, convergence_unit=convergence_unit,
             equal_var=equal_var, outliers=outliers, task=task,  # type: ignore[arg-type]
         )
     else:
@@ -425,7 +433,7 @@ def analyse_task(
         notes.append(f"game units {units} are not 1..U: the tests number them by position")
     return TaskAnalysis(
         task, modality, coupling, units, learners, similarity, distance, baseline, baseline_distance,
-        info.h3_threshold, info.h4_convergence_unit, hypotheses, episodes, notes,
+        threshold, convergence_unit, hypotheses, episodes, notes,
     )
 
 
@@ -979,6 +987,8 @@ def build_report(
     title: str | None = None,
     notes: Sequence[str] = (),
     progress: Progress | None = None,
+    thresholds: Mapping[str, float] | None = None,
+    convergence_units: Mapping[str, int] | None = None,
 ) -> ReportResult:
     """Write the report of the run folder ``run`` into ``out`` (default ``RUN/report``).
 
@@ -989,7 +999,8 @@ def build_report(
     holds one); ``teacher_card`` is a teacher quality summary (JSON of ``conbots teacher-card``;
     default: ``teacher-card.json`` beside the run's teacher, if any); ``title`` heads the report
     (default: the run folder's name); ``notes`` are shown with the report's own notes (e.g. the
-    pipeline's). Returns the files written.
+    pipeline's); ``thresholds`` and ``convergence_units`` override tasks' H3 thresholds and H4
+    convergence units by task name (stated in the report). Returns the files written.
     """
     from . import figures
 
@@ -1018,8 +1029,23 @@ def build_report(
     tasks = [t for t in tasks if t in installed]
     if not tasks:
         raise ConbotsError(f"{scores.source}: no task with an installed plugin to report on")
+    thresholds, convergence_units = dict(thresholds or {}), dict(convergence_units or {})
+    for name in [*thresholds, *convergence_units]:
+        if name not in tasks:
+            raise ConbotsError(f"override for task {name!r}: the run's scores hold tasks {', '.join(tasks)}")
+    for name, value in thresholds.items():
+        if not 0.0 <= float(value) <= 1.0:
+            raise ConbotsError(f"H3 threshold for {name!r}: {value}: expected a similarity within [0, 1]")
+        notes.append(f"{name}: H3 threshold set to {float(value):g} for this report (the task's own is "
+                     f"{plugins.get_task(name).info.h3_threshold:g})")
+    for name, value in convergence_units.items():
+        if int(value) < 0:
+            raise ConbotsError(f"H4 convergence unit for {name!r}: {value}: expected >= 0")
+        notes.append(f"{name}: H4 convergence unit set to {int(value)} for this report (the task's own is "
+                     f"{plugins.get_task(name).info.h4_convergence_unit})")
     options = {"test": stats.ttest_name(equal_var), "equal_var": equal_var, "outliers": outliers, "coupling": coupling,
-               "teacher_card": None if teacher_card is None else str(teacher_card)}
+               "teacher_card": None if teacher_card is None else str(teacher_card),
+               "h3_thresholds": thresholds, "h4_convergence_units": convergence_units}
 
     analyses: list[TaskAnalysis] = []
     per_task_modalities: dict[str, list[str]] = {}
@@ -1028,7 +1054,10 @@ def build_report(
         per_task_modalities[task] = mods
         for modality in mods:
             say(f"statistics: {task} {modality}")
-            analyses.append(analyse_task(scores, task, modality, coupling=coupling, equal_var=equal_var, outliers=outliers))
+            analyses.append(analyse_task(
+                scores, task, modality, coupling=coupling, equal_var=equal_var, outliers=outliers,
+                threshold=thresholds.get(task), convergence_unit=convergence_units.get(task),
+            ))
 
     blocks: list[Block] = []
     title = title or f"conbots report: {scores.root.name}"

@@ -6,13 +6,32 @@ the one-line summaries. See ``docs/report.md``.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TypeVar
 
 import typer
 from rich.console import Console
 from rich.markup import escape
 
 console = Console(highlight=False)
+Value = TypeVar("Value", int, float)
+
+
+def parse_task_values(pairs: Sequence[str], flag: str, cast: Callable[[str], Value]) -> dict[str, Value]:
+    """``TASK=VALUE`` strings → ``{task: value}``; :class:`ConbotsError` naming a malformed pair."""
+    from ..errors import ConbotsError
+
+    values: dict[str, Value] = {}
+    for pair in pairs:
+        task, sep, text = pair.partition("=")
+        try:
+            if not sep or not task.strip():
+                raise ValueError
+            values[task.strip().lower()] = cast(text)
+        except ValueError:
+            raise ConbotsError(f"{flag} {pair!r}: expected TASK={cast.__name__.upper()}, e.g. {flag} fc=0.3") from None
+    return values
 
 
 def register(app: typer.Typer) -> None:
@@ -29,6 +48,12 @@ def register(app: typer.Typer) -> None:
         robustness: Path | None = typer.Option(
             None, "--robustness", help="Robustness results table or folder (default: RUN/robustness if present)."
         ),
+        threshold: list[str] = typer.Option(
+            [], "--threshold", help="TASK=SIMILARITY: H3 threshold for this report instead of the task's own (repeatable)."
+        ),
+        convergence_unit: list[str] = typer.Option(
+            [], "--convergence-unit", help="TASK=UNIT: H4 convergence unit instead of the task's own (repeatable)."
+        ),
     ) -> None:
         """Test H1-H4 per task and write report.md, a self-contained report.html, report.json and PNG figures."""
         from ..report import build_report
@@ -38,6 +63,8 @@ def register(app: typer.Typer) -> None:
                 run, out, equal_var=equal_var, outliers=outliers, coupling=coupling,
                 letters=list(letter) or None, robustness=robustness,
                 progress=lambda text: status.update(f"report: {text}"),
+                thresholds=parse_task_values(threshold, "--threshold", float),
+                convergence_units=parse_task_values(convergence_unit, "--convergence-unit", int),
             )
         for analysis in result.analyses:
             console.print(f"[bold]{analysis.task.upper()} ({analysis.modality})[/]")
