@@ -282,11 +282,15 @@ def make_env(config: LearnerRunConfig, condition: str, teacher: Any) -> Any:
 
 def build_model(config: LearnerRunConfig, env: Any, init_seed: int) -> Any:
     """A fresh SB3 ``A2C("MlpPolicy", env)`` with the config's hyper-parameters on the CPU, its
-    network initialised from ``init_seed``."""
+    network initialised from ``init_seed``. Its logger writes nothing (SB3's default logger makes
+    an empty ``SB3-<time>`` folder in the temporary directory at every ``learn`` call)."""
     from stable_baselines3 import A2C
+    from stable_baselines3.common.logger import Logger
 
     with seeded_generators(init_seed):
-        return A2C("MlpPolicy", env, device="cpu", verbose=0, seed=None, **config.a2c.model_dump())
+        model = A2C("MlpPolicy", env, device="cpu", verbose=0, seed=None, **config.a2c.model_dump())
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
 
 
 def _progress_callback(report: runs.Report, learner: int, condition: str, unit: int) -> Any:
