@@ -65,8 +65,6 @@ EXECUTORS: tuple[str, ...] = ("local", "ray", "serial")
 DEFAULT_MAX_RETRIES = 3
 """Attempts after the first for a task whose worker died (Ray's default ``max_retries``)."""
 RAY_INSTALL_HINT = "pip install 'conbots[ray]'"
-LOCAL_NODE_IP = "127.0.0.1"
-"""The address a new local Ray instance binds to (a cluster's own address is its own business)."""
 
 
 @runtime_checkable
@@ -278,8 +276,6 @@ class RayExecutor(_ExecutorBase):
         options: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
         if address is None:
             options["num_cpus"] = workers or os.cpu_count() or 1
-            # a private instance stays on loopback: nothing of it listens on the machine's network
-            options["_node_ip_address"] = LOCAL_NODE_IP
         elif workers is not None:
             raise ConbotsError("--workers cannot be combined with --address: the cluster's CPUs decide how many tasks run at once")
         try:
