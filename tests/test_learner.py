@@ -30,8 +30,8 @@ from conbots_cli.learner import (
 )
 from conbots_cli.runs import RunLayout
 from conbots_cli.teachers import OracleTeacher
+from reference_data import ARCHIVES
 
-ARCHIVES = Path(__file__).resolve().parents[2] / "shared/reference/sax-eaai24"
 HH = ARCHIVES / "HH_teacher.zip"
 
 

@@ -13,9 +13,10 @@ from conbots_cli import reproduce
 from conbots_cli.cli import main
 from conbots_cli.commands import reproduce as reproduce_command
 from conbots_cli.errors import ConbotsError
+from reference_data import ARCHIVES
 
 REPO = Path(__file__).resolve().parents[1]
-HH_ARCHIVE = REPO.parent / "shared" / "reference" / "sax-eaai24" / "HH_teacher.zip"
+HH_ARCHIVE = ARCHIVES / "HH_teacher.zip"
 
 MICRO = {
     "name": "micro",

@@ -27,8 +27,8 @@ from conbots_cli.sax import (
     read_expert_state,
     restricted_loads,
 )
+from reference_data import ARCHIVES
 
-ARCHIVES = Path(__file__).resolve().parents[2] / "shared/reference/sax-eaai24"
 EXPECTED_TRANSITIONS = {"HH": 21764, "HL": 21672, "LL": 21830}
 
 

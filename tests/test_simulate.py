@@ -23,8 +23,8 @@ from conbots_cli.simulate import (
     simulated_summaries,
     with_overrides,
 )
+from reference_data import ARCHIVES
 
-ARCHIVES = Path(__file__).resolve().parents[2] / "shared/reference/sax-eaai24"
 
 
 def trials_of(columns: dict) -> list:

@@ -22,8 +22,8 @@ from conbots_cli.teacher_quality import (
     tracking_quality,
 )
 from conbots_cli.teachers import BatchTeacher, OracleTeacher
+from reference_data import ARCHIVES
 
-ARCHIVES = Path(__file__).resolve().parents[2] / "shared/reference/sax-eaai24"
 
 
 class StillTeacher(BatchTeacher):

@@ -15,8 +15,8 @@ from conbots_cli import envs, physics, plugins, teachers
 from conbots_cli.errors import ConbotsError
 from conbots_cli.io import sha256_file
 from conbots_cli.plugins import TaskInfo, TaskRegistry, hookimpl
+from reference_data import ARCHIVES
 
-ARCHIVES = Path(__file__).resolve().parents[2] / "shared/reference/sax-eaai24"
 HH_ARCHIVE = ARCHIVES / "HH_teacher.zip"
 TASK = "testfc"
 
