@@ -9,7 +9,7 @@ noise 16) with the teacher attached; the teacher defaults to the published HH ar
 ``../shared/reference/sax-eaai24/HH_teacher.zip`` exists, else the oracle. Both timings include
 drawing nothing: the evaluation episodes and their noise are made once, before timing.
 
-* batched: :func:`conbots_cli.evaluate.rollout_episodes` — all episodes in one batch, one policy
+* batched: :func:`conbots_cli.evaluation.evaluate.rollout_episodes` — all episodes in one batch, one policy
   evaluation and one ``teacher.act`` per step;
 * plain loop: for each episode ``env.reset(seed, options={"target": episode})`` then, per step,
   ``model.predict(obs, deterministic=True)`` and ``env.step`` on ``conbots/Learner-v0``.
@@ -29,11 +29,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from conbots_cli import physics, plugins
-from conbots_cli.config import NoiseConfig
-from conbots_cli.evaluate import EvaluationSettings, MeanPolicy, evaluation_set, rollout_episodes, sequential_paths
-from conbots_cli.learner import LearnerRunConfig, build_model, make_env, train_unit
-from conbots_cli.teachers import resolve_teacher
+from conbots_cli.board import physics
+from conbots_cli.tasks import plugins
+from conbots_cli.board.config import NoiseConfig
+from conbots_cli.evaluation.evaluate import EvaluationSettings, MeanPolicy, evaluation_set, rollout_episodes, sequential_paths
+from conbots_cli.learners.training import LearnerRunConfig, build_model, make_env, train_unit
+from conbots_cli.teachers.policies import resolve_teacher
 
 HH = Path(__file__).resolve().parents[2] / "shared/reference/sax-eaai24/HH_teacher.zip"
 

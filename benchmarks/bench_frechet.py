@@ -1,4 +1,4 @@
-"""Benchmark: ``conbots_cli.scoring.frechet_distance`` (numba) vs ``similaritymeasures.frechet_dist``.
+"""Benchmark: ``conbots_cli.tasks.scoring.frechet_distance`` (numba) vs ``similaritymeasures.frechet_dist``.
 
 Times both on the same random 250 × 250 curves (the length of an FC episode), after warming up
 numba's compiled kernel, over several repeats; prints the median of each, the speed-up and whether
@@ -22,7 +22,7 @@ import numba
 import numpy as np
 import similaritymeasures
 
-from conbots_cli import scoring
+from conbots_cli.tasks import scoring
 
 
 def cpu_model() -> str:
@@ -75,7 +75,7 @@ def main() -> None:
           f"similaritymeasures {getattr(similaritymeasures, '__version__', '?')}")
     print(f"curves {args.length} x {args.length}, {args.repeats} repeats, medians")
     print(f"d_F: conbots {ours:.12f}, similaritymeasures {theirs:.12f}, agree within 1e-9: {agree}")
-    print(f"conbots_cli.scoring.frechet_distance   {t_ours * 1e6:10.1f} µs")
+    print(f"conbots_cli.tasks.scoring.frechet_distance   {t_ours * 1e6:10.1f} µs")
     print(f"similaritymeasures.frechet_dist        {t_theirs * 1e6:10.1f} µs")
     print(f"speed-up                               {t_theirs / t_ours:10.0f} x")
     print(f"score_absolute (FC rule)               {t_abs * 1e6:10.1f} µs")

@@ -35,7 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
-from conbots_cli import physics, scoring
+from conbots_cli.board import physics
+from conbots_cli.tasks import scoring
 
 PathMaker = Callable[[np.ndarray, np.random.Generator], np.ndarray]
 

@@ -24,9 +24,9 @@ def register_environments() -> None:
     import gymnasium
 
     if LEARNER_ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=LEARNER_ENV_ID, entry_point="conbots_cli.envs:LearnerEnv")
+        gymnasium.register(id=LEARNER_ENV_ID, entry_point="conbots_cli.board.envs:LearnerEnv")
     if TEACHER_ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=TEACHER_ENV_ID, entry_point="conbots_cli.envs:TeacherEnv")
+        gymnasium.register(id=TEACHER_ENV_ID, entry_point="conbots_cli.board.envs:TeacherEnv")
 
 
 register_environments()

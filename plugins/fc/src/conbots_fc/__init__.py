@@ -1,8 +1,8 @@
 """Follow-the-cursor (FC): the paper's training and evaluation task, as a conbots task plugin.
 
-The cursor follows the reference formula (``conbots_cli.physics.fc_target``): with step counter
+The cursor follows the reference formula (``conbots_cli.board.physics.fc_target``): with step counter
 s and offset α, φ = s/30 + α and x, y are sums of four sines around the board's centre. An episode
-is 250 steps (``conbots_cli.physics.fc_episode``): row 0 is the reset target (31, 30), row t ≥ 1
+is 250 steps (``conbots_cli.board.physics.fc_episode``): row 0 is the reset target (31, 30), row t ≥ 1
 the cursor Ψ(t), clipped to [4, 56] and rounded to 2 decimals.
 
 Offsets
@@ -27,7 +27,7 @@ could, rarely, give two offsets so close that the rounded episodes coincide).
 Scoring and thresholds
 ----------------------
 FC is about tracking the cursor where it is, so a path is scored by
-``conbots_cli.scoring.score_absolute`` (absolute position kept, no scale or rotation fitted).
+``conbots_cli.tasks.scoring.score_absolute`` (absolute position kept, no scale or rotation fitted).
 
 H3 threshold: 0.5 on ``score_absolute``'s scale (similarity exp(−(d/(κR))²), κ ≈ 0.672, R the
 cursor's radius, 13–15 board units), i.e. a Fréchet distance of at most about 0.56 R (≈ 8 board
@@ -68,9 +68,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from conbots_cli import scoring
-from conbots_cli.physics import FC_EPISODE_STEPS, fc_episode
-from conbots_cli.plugins import PluginError, Score, TaskInfo, hookimpl
+from conbots_cli.tasks import scoring
+from conbots_cli.board.physics import FC_EPISODE_STEPS, fc_episode
+from conbots_cli.tasks.plugins import PluginError, Score, TaskInfo, hookimpl
 
 TASK_NAME = "fc"
 EVALUATION_SIZE = 50
@@ -82,7 +82,7 @@ PERIOD = 100.0 * math.pi
 """Period of the cursor's motion in φ: every angular frequency is a whole multiple of 1/50."""
 H4_CONVERGENCE_UNIT = 4
 H3_THRESHOLD = 0.5
-"""Similarity (on :func:`conbots_cli.scoring.score_absolute`'s scale) above which FC counts as
+"""Similarity (on :func:`conbots_cli.tasks.scoring.score_absolute`'s scale) above which FC counts as
 acquired (see the module docstring for the calibration)."""
 
 FloatArray = NDArray[np.float64]

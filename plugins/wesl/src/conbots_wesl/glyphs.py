@@ -37,7 +37,7 @@ Construction of one letter (all deterministic, nothing cached on disk, all 26 le
    Either way the letter is well within the target range [4, 56], and the pen moves at most about
    1.3 board units per step (the action limit is 2), so a perfect follower can keep up.
 6. Clipped to [4, 56] and rounded to 2 decimals like every target
-   (``conbots_cli.physics.clip_round_targets``).
+   (``conbots_cli.board.physics.clip_round_targets``).
 
 Arc-length resampling is three lines of :func:`numpy.interp`; it is written here rather than
 taken from a library because no installed library resamples a polyline by arc length without
@@ -54,7 +54,7 @@ import numpy as np
 from HersheyFonts import HersheyFonts
 from numpy.typing import NDArray
 
-from conbots_cli.physics import BOARD_CENTRE, clip_round_targets
+from conbots_cli.board.physics import BOARD_CENTRE, clip_round_targets
 
 FloatArray = NDArray[np.float64]
 

@@ -1,0 +1,95 @@
+"""The ``conbots`` command: a thin typer app.
+
+Each subcommand lives in ``conbots_cli.cli.<name>`` and only parses flags, validates the
+config, shows progress and calls a stage function. Errors a user can cause surface as one line on
+stderr and exit code 2 (see :mod:`conbots_cli.errors`).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+
+from conbots_cli import __version__
+from conbots_cli.errors import ConbotsError
+
+app = typer.Typer(
+    name="conbots",
+    help=(
+        "Virtual AI teachers of fine motor skills: import teacher–learner recordings, train a GAIL "
+        "teacher, train A2C learners with and without it, evaluate them on tasks (FC, WESL, plugins) "
+        "and test the paper's hypotheses."
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+error_console = Console(stderr=True, highlight=False, soft_wrap=True)
+INTERRUPTED = 130
+INTERRUPTED_MESSAGE = "[bold red]interrupted[/]: finished work is kept; rerun the same command to resume"
+
+
+def _version_callback(value: bool) -> None:
+    if value:
+        typer.echo(f"conbots {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(
+        False, "--version", callback=_version_callback, is_eager=True, help="Print the version and exit."
+    ),
+) -> None:
+    """Virtual AI teachers of fine motor skills."""
+
+
+# Each module registers its commands on `app`; the list is explicit so a missing module is an error.
+from conbots_cli.cli import tasks as _tasks  # noqa: E402
+from conbots_cli.cli import record_import as _record_import  # noqa: E402
+from conbots_cli.cli import train_teacher as _train_teacher  # noqa: E402
+from conbots_cli.cli import train_learner as _train_learner  # noqa: E402
+from conbots_cli.cli import evaluate as _evaluate  # noqa: E402
+from conbots_cli.cli import report as _report  # noqa: E402
+from conbots_cli.cli import reproduce as _reproduce  # noqa: E402
+from conbots_cli.cli import robustness as _robustness  # noqa: E402
+
+for _module in (_tasks, _record_import, _train_teacher, _train_learner, _evaluate, _report, _reproduce, _robustness):
+    _module.register(app)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the console script: run the app, turn user errors into one line and exit 2."""
+    try:
+        # With standalone_mode=False click returns a command's typer.Exit code instead of exiting.
+        result = app(args=argv, standalone_mode=False)
+    except ConbotsError as exc:
+        error_console.print(f"[bold red]error:[/] {escape(str(exc))}")
+        return exc.exit_code
+    except typer.Exit as exc:
+        return exc.exit_code
+    except typer.Abort:
+        error_console.print("[bold red]aborted[/]")
+        return 130
+    except KeyboardInterrupt:
+        error_console.print(INTERRUPTED_MESSAGE)
+        return INTERRUPTED
+    except Exception as exc:
+        # Usage errors: click's ClickException, which recent typer releases vendor under another
+        # module, so it is recognised by its interface rather than by class.
+        if callable(getattr(exc, "show", None)) and isinstance(getattr(exc, "exit_code", None), int):
+            exc.show()
+            return exc.exit_code
+        raise
+    if result == INTERRUPTED:  # typer turns Ctrl-C into a silent Exit(130)
+        error_console.print(INTERRUPTED_MESSAGE)
+    return result if isinstance(result, int) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

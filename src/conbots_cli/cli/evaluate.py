@@ -1,0 +1,106 @@
+"""``conbots evaluate``: score every learner snapshot of a run on task episodes.
+
+Thin: parses the flags, shows progress, calls :func:`conbots_cli.evaluation.evaluate.evaluate_run` and prints
+the per-unit means per condition. See ``docs/learners.md``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+from rich import box
+from rich.console import Console
+from rich.table import Table
+
+from conbots_cli.evaluation.evaluate import EvaluateSummary, evaluate_run
+from conbots_cli.runtime.runs import Event
+from conbots_cli.cli.train_learner import make_progress
+
+console = Console(highlight=False, soft_wrap=True)
+
+
+def means_tables(summary: EvaluateSummary) -> list[Table]:
+    """One table per (task, coupling): a row per unit, mean similarity (and mean Fréchet distance)
+    per condition."""
+    tables = []
+    groups = sorted({(task, coupling) for task, coupling, _, _ in summary.means})
+    for task, coupling in groups:
+        conditions = sorted({c for t, k, c, _ in summary.means if (t, k) == (task, coupling)}, key=("connected", "alone").index)
+        units = sorted({u for t, k, _, u in summary.means if (t, k) == (task, coupling)})
+        table = Table(title=f"{task} (coupling {coupling}): mean similarity (Fréchet)", box=box.SIMPLE)
+        table.add_column("unit", justify="right")
+        for condition in conditions:
+            table.add_column(condition, justify="right")
+        for unit in units:
+            cells = []
+            for condition in conditions:
+                value = summary.means.get((task, coupling, condition, unit))
+                cells.append("–" if value is None else f"{value[0]:.3f} ({value[1]:.1f})")
+            table.add_row(str(unit), *cells)
+        tables.append(table)
+    return tables
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``evaluate`` to ``app``."""
+
+    @app.command("evaluate")
+    def evaluate(
+        run: Path = typer.Argument(..., help="Run folder written by conbots train-learner."),
+        task: list[str] = typer.Option([], "--task", help="Task to evaluate on (repeatable; default: the run's training task)."),
+        coupling: str = typer.Option("teacher", "--coupling", help="teacher: attached as in training; none: no spring force."),
+        episodes: int | None = typer.Option(None, "--episodes", help="Evaluation episodes per task (default: the task's size, FC 50, WESL 26)."),
+        eval_noise: str | None = typer.Option(None, "--eval-noise", help="Learner's noise while evaluated (default: the run's)."),
+        eval_noise_level: float | None = typer.Option(None, "--eval-noise-level", help="Level of that noise (default: the kind's)."),
+        eval_seed: int = typer.Option(0, "--eval-seed", min=0, help="Seed of the evaluation episodes and their noise."),
+        teacher: str | None = typer.Option(None, "--teacher", help="The run's teacher file, if it moved (checksum must match)."),
+        workers: int = typer.Option(1, "--workers", min=1, help="Worker processes (results do not depend on it)."),
+        force: bool = typer.Option(False, "--force", help="Redo these tasks' evaluations from scratch."),
+    ) -> None:
+        """Score every snapshot of RUN on each task's evaluation episodes; write RUN/scores.parquet and .csv."""
+        tasks = list(task)
+        if not tasks:
+            from conbots_cli.runtime.runs import RunLayout, require_manifest
+
+            manifest = require_manifest(RunLayout(run))
+            tasks = [manifest["config"]["env"]["task"]]
+        progress = make_progress()
+        bar = progress.add_task("evaluation (snapshot × task)", total=None)
+
+        def on_plan(total: int) -> None:  # called once the inputs are validated
+            progress.update(bar, total=total)
+            progress.start()
+
+        def on_event(event: Event) -> None:
+            if event.kind == "eval_done":
+                progress.advance(bar, event.value)
+
+        try:
+            summary = evaluate_run(
+                run,
+                tasks,
+                coupling=coupling,
+                episodes=episodes,
+                noise=eval_noise,
+                noise_level=eval_noise_level,
+                seed=eval_seed,
+                workers=workers,
+                force=force,
+                teacher=teacher,
+                on_event=on_event,
+                on_plan=on_plan,
+            )
+        finally:
+            progress.stop()
+        for table in means_tables(summary):
+            console.print(table)
+        if summary.missing_snapshots:
+            console.print(
+                f"[yellow]note:[/] {summary.missing_snapshots} snapshots are missing (training unfinished?): "
+                "rerun conbots train-learner, then evaluate again"
+            )
+        console.print(
+            f"{summary.evaluated} snapshot evaluations done, {summary.skipped} already there; wrote "
+            + ", ".join(str(path) for path in summary.tables)
+        )

@@ -1,0 +1,75 @@
+"""``conbots report RUN``: hypotheses H1–H4, the paper's tables and figures (Markdown + HTML).
+
+Thin: parses the flags, shows progress, calls :func:`conbots_cli.reporting.report.build_report` and prints
+the one-line summaries. See ``docs/report.md``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TypeVar
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+
+console = Console(highlight=False)
+Value = TypeVar("Value", int, float)
+
+
+def parse_task_values(pairs: Sequence[str], flag: str, cast: Callable[[str], Value]) -> dict[str, Value]:
+    """``TASK=VALUE`` strings → ``{task: value}``; :class:`ConbotsError` naming a malformed pair."""
+    from conbots_cli.errors import ConbotsError
+
+    values: dict[str, Value] = {}
+    for pair in pairs:
+        task, sep, text = pair.partition("=")
+        try:
+            if not sep or not task.strip():
+                raise ValueError
+            values[task.strip().lower()] = cast(text)
+        except ValueError:
+            raise ConbotsError(f"{flag} {pair!r}: expected TASK={cast.__name__.upper()}, e.g. {flag} fc=0.3") from None
+    return values
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``report`` to ``app``."""
+
+    @app.command("report")
+    def report(
+        run: Path = typer.Argument(..., help="Run folder (conbots train-learner + conbots evaluate)."),
+        out: Path | None = typer.Option(None, "--out", help="Output folder (default: RUN/report)."),
+        equal_var: bool = typer.Option(False, "--equal-var", help="Student's t-test (pooled variance) instead of Welch's."),
+        outliers: str = typer.Option("none", "--outliers", help="Outlier rule per test: none or tukey (1.5 IQR fences)."),
+        coupling: str = typer.Option("teacher", "--coupling", help="Which evaluation to report: teacher (as trained) or none."),
+        letter: list[str] = typer.Option([], "--letter", help="WESL letter to draw in Figure 3 (repeatable; default 6 spread over a-z)."),
+        robustness: Path | None = typer.Option(
+            None, "--robustness", help="Robustness results table or folder (default: RUN/robustness if present)."
+        ),
+        threshold: list[str] = typer.Option(
+            [], "--threshold", help="TASK=SIMILARITY: H3 threshold for this report instead of the task's own (repeatable)."
+        ),
+        convergence_unit: list[str] = typer.Option(
+            [], "--convergence-unit", help="TASK=UNIT: H4 convergence unit instead of the task's own (repeatable)."
+        ),
+    ) -> None:
+        """Test H1-H4 per task and write report.md, a self-contained report.html, report.json and PNG figures."""
+        from conbots_cli.reporting.report import build_report
+
+        with console.status("report") as status:
+            result = build_report(
+                run, out, equal_var=equal_var, outliers=outliers, coupling=coupling,
+                letters=list(letter) or None, robustness=robustness,
+                progress=lambda text: status.update(f"report: {text}"),
+                thresholds=parse_task_values(threshold, "--threshold", float),
+                convergence_units=parse_task_values(convergence_unit, "--convergence-unit", int),
+            )
+        for analysis in result.analyses:
+            console.print(f"[bold]{analysis.task.upper()} ({analysis.modality})[/]")
+            for line in (analysis.hypotheses or {}).get("summary", ["not testable"]):
+                console.print("  " + escape(line))
+        for note in result.notes:
+            console.print(f"[yellow]note:[/] {escape(note)}")
+        console.print(f"wrote {result.markdown}, {result.html}, {result.json} and {len(result.figures)} figures in {result.out_dir / 'figures'}")

@@ -1,0 +1,105 @@
+"""``conbots reproduce --preset quick|paper``: the whole protocol in one command.
+
+Thin: builds the validated :class:`conbots_cli.experiments.reproduce.ReproduceConfig` (a preset or
+``--config FILE``; ``--recordings`` / ``--archive`` replace the simulated recordings), draws one
+rich progress bar per stage and calls :func:`conbots_cli.experiments.reproduce.run_pipeline`. See
+``docs/report.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+console = Console(highlight=False)
+STAGE_COUNT = 6  # len(conbots_cli.experiments.reproduce.STAGES); that module imports torch, so it loads lazily
+
+
+class RichUI:
+    """The pipeline's callbacks (:class:`conbots_cli.experiments.reproduce.PipelineUI`): one line per stage,
+    a progress bar for its measurable part."""
+
+    def __init__(self, display: Progress) -> None:
+        self.display = display
+        self.bar: TaskID | None = None
+
+    def _close_bar(self) -> None:
+        if self.bar is not None:
+            self.display.remove_task(self.bar)  # the stage's "done" line sums it up
+            self.bar = None
+
+    def stage_start(self, index: int, name: str, description: str) -> None:
+        self._close_bar()
+        self.display.console.print(f"[bold][{index}/{STAGE_COUNT}] {name}[/]: {escape(description)}")
+
+    def stage_skip(self, index: int, name: str, reason: str) -> None:
+        self._close_bar()
+        self.display.console.print(f"      [dim]skipped: {escape(reason)}[/]")
+
+    def progress(self, total: float | None, description: str) -> None:
+        self._close_bar()
+        self.bar = self.display.add_task(f"      {description}", total=total, info="")
+
+    def advance(self, amount: float = 1.0, info: str = "") -> None:
+        if self.bar is not None:
+            self.display.update(self.bar, advance=amount, info=escape(info))
+
+    def stage_done(self, index: int, name: str, seconds: float, summary: str) -> None:
+        self._close_bar()
+        self.display.console.print(f"      [green]done[/] in {seconds:.0f} s: {escape(summary)}")
+
+    def note(self, text: str) -> None:
+        self.display.console.print(f"      [yellow]note:[/] {escape(text)}")
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``reproduce`` to ``app``."""
+
+    @app.command("reproduce")
+    def reproduce(
+        preset: str | None = typer.Option(None, "--preset", help="quick (about 10 min on 2 cores) or paper (the paper's protocol)."),
+        config: Path | None = typer.Option(None, "--config", help="A custom pipeline config (TOML/YAML/JSON; see examples/quick.toml)."),
+        out: Path = typer.Option(Path("runs/reproduce"), "--out", help="Output folder (every stage writes inside it)."),
+        recordings: Path | None = typer.Option(None, "--recordings", help="Use this recording (CSV/Parquet) instead of simulated pairs."),
+        archive: Path | None = typer.Option(None, "--archive", help="Use a published teacher archive's expert demonstrations (.zip)."),
+        workers: int = typer.Option(
+            min(2, os.cpu_count() or 1), "--workers", min=1, help="Worker processes for the learners (results do not depend on it)."
+        ),
+        force: bool = typer.Option(False, "--force", help="Redo every stage from scratch."),
+    ) -> None:
+        """Recordings -> expert data -> GAIL teacher -> learners (connected / alone) -> evaluation on FC and WESL -> report."""
+        from conbots_cli.experiments.reproduce import load_config, run_pipeline
+
+        if preset is None and config is None:
+            preset = "quick"
+        pipeline = load_config(preset, config, recordings=recordings, archive=archive)
+        console.print(f"[bold]conbots reproduce[/] {escape(pipeline.name)} → {escape(str(out))} ({workers} workers)")
+        start = time.perf_counter()
+        progress = Progress(
+            TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn(),
+            TextColumn("{task.fields[info]}"), console=console, transient=False,
+        )
+        with progress:
+            result = run_pipeline(pipeline, out, workers=workers, force=force, ui=RichUI(progress))
+        elapsed = time.perf_counter() - start
+        report_json = out / "report" / "report.json"
+        try:
+            data = json.loads(report_json.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            data = {"tasks": []}
+        for task in data.get("tasks", []):
+            console.print(f"[bold]{task['task'].upper()} ({task['modality']})[/]")
+            for line in (task.get("hypotheses") or {}).get("summary", ["not testable"]):
+                console.print("  " + escape(line))
+        done = [name for name, status in result.status.items() if status == "done"]
+        console.print(
+            f"finished in {elapsed:.0f} s ({len(done)} stages run, {STAGE_COUNT - len(done)} reused); "
+            f"report: {out / 'report' / 'report.html'} and {out / 'report' / 'report.md'}"
+        )

@@ -1,0 +1,142 @@
+"""``conbots robustness``: the paper's noise level × noise type sweep, locally or on a Ray cluster.
+
+Thin: parses the flags into :class:`conbots_cli.experiments.robustness.RobustnessConfig` (flags override the
+``--config`` file), builds the executor (:func:`conbots_cli.runtime.executors.make_executor`), shows
+progress and calls :func:`conbots_cli.experiments.robustness.run_sweep`. See ``docs/robustness.md``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from statistics import median
+from typing import Any
+
+import typer
+from rich import box
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+
+from conbots_cli.runtime.config import build_config
+from conbots_cli.errors import ConbotsError
+from conbots_cli.runtime.executors import EXECUTORS, make_executor
+from conbots_cli.experiments.robustness import Cell, RobustnessConfig, run_sweep
+
+console = Console(highlight=False)
+
+
+def parse_episodes(text: str | None) -> dict[str, int] | None:
+    """``"fc=50,wesl=26"`` → ``{"fc": 50, "wesl": 26}``; ``None`` stays ``None``."""
+    if text is None:
+        return None
+    found: dict[str, int] = {}
+    for part in (piece.strip() for piece in text.split(",")):
+        if not part:
+            continue
+        name, sep, count = part.partition("=")
+        try:
+            if not sep:
+                raise ValueError
+            found[name.strip().lower()] = int(count)
+        except ValueError:
+            raise ConbotsError(f"--episodes {text!r}: expected TASK=COUNT pairs, e.g. fc=50,wesl=26") from None
+    return found
+
+
+def summary_table(summary: Mapping[str, Any]) -> Table:
+    """Per task: the mean, SD, min and max improvement (absolute and relative) of connected over
+    not connected."""
+    table = Table(title="improvement of connected over not connected", box=box.SIMPLE)
+    for column in ("task", "rows", "mean", "SD", "min", "max", "relative mean"):
+        table.add_column(column, justify="left" if column == "task" else "right")
+
+    def number(value: Any, spec: str) -> str:
+        value = float(value) if isinstance(value, str) else value
+        return "–" if value != value else format(value, spec)  # nan check
+
+    for task, entry in summary.items():
+        imp, rel = entry["improvement"], entry["relative_improvement_pct"]
+        table.add_row(
+            task, str(entry["rows"]), number(imp["mean"], "+.3f"), number(imp["sd"], ".3f"),
+            number(imp["min"], "+.3f"), number(imp["max"], "+.3f"), number(rel["mean"], "+.1f") + " %",
+        )
+    return table
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``robustness`` to ``app``."""
+
+    @app.command("robustness")
+    def robustness(
+        out: Path = typer.Option(..., "--out", help="Output folder (created; rerun to resume)."),
+        config: Path | None = typer.Option(None, "--config", help="Grid config file (TOML, YAML or JSON); flags override it."),
+        levels: str | None = typer.Option(None, "--levels", help="Comma-separated noise levels (default 4,6,8,10)."),
+        noise_types: str | None = typer.Option(None, "--noise-types", help="Comma-separated: normal,uniform (default both)."),
+        conditions: str | None = typer.Option(None, "--conditions", help="Comma-separated: connected,alone (default both)."),
+        learners: int | None = typer.Option(None, "--learners", help="Learners (seeds) per condition and setting (default 10)."),
+        units: int | None = typer.Option(None, "--units", help="Game units trained (default: the last reported unit)."),
+        report_units: str | None = typer.Option(None, "--report-units", help="Comma-separated game units in the tables (default 4,5)."),
+        tasks: str | None = typer.Option(None, "--tasks", help="Comma-separated evaluation tasks (default fc,wesl)."),
+        train_task: str | None = typer.Option(None, "--train-task", help="Task the learners train on (default fc)."),
+        modality: str | None = typer.Option(None, "--modality", help="Coupling modality HH, LL, HL or LH (default LH)."),
+        teacher: str | None = typer.Option(None, "--teacher", help="oracle (default), a teacher archive .zip or a teacher directory."),
+        steps_per_unit: int | None = typer.Option(None, "--steps-per-unit", help="Training steps per game unit (default 1500)."),
+        episodes: str | None = typer.Option(None, "--episodes", help="Evaluation episodes per task, e.g. fc=50,wesl=26 (default: each task's size)."),
+        seed: int | None = typer.Option(None, "--seed", help="Grid seed (default 0); every cell's seeds derive from it and the cell's coordinates."),
+        eval_seed: int | None = typer.Option(None, "--eval-seed", help="Seed of the evaluation episodes and their noise (default 0)."),
+        executor: str = typer.Option("local", "--executor", help=f"Where cells run: {', '.join(EXECUTORS)} (results do not depend on it)."),
+        workers: int | None = typer.Option(None, "--workers", help="local: worker processes (default 1); ray without --address: CPUs of the private instance."),
+        address: str | None = typer.Option(None, "--address", help="ray: auto, HOST:PORT or ray://HOST:10001 (default: a private local instance)."),
+        max_retries: int = typer.Option(3, "--max-retries", help="Reruns of a cell whose worker died (not of a cell that raised an error)."),
+        force: bool = typer.Option(False, "--force", help="Start over: remove the folder's cells and tables first."),
+    ) -> None:
+        """Train and evaluate learners over noise level × type × condition; write robustness.{json,csv,md,png}."""
+        grid = build_config(
+            RobustnessConfig,
+            config,
+            **{
+                "levels": levels,
+                "noise_types": noise_types,
+                "conditions": conditions,
+                "learners": learners,
+                "units": units,
+                "report_units": report_units,
+                "tasks": tasks,
+                "train_task": train_task,
+                "coupling.modality": modality,
+                "teacher": teacher,
+                "steps_per_unit": steps_per_unit,
+                "episodes": parse_episodes(episodes),
+                "seed": seed,
+                "eval_seed": eval_seed,
+            },
+        )
+        progress = Progress(
+            TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn(),
+            console=console, transient=False,
+        )
+        bar = progress.add_task("cells", total=None)
+
+        def on_plan(total: int, done: int) -> None:  # once the inputs are validated
+            progress.update(bar, total=total, completed=done)
+            progress.start()
+
+        def on_cell(cell: Cell, data: Mapping[str, Any]) -> None:
+            progress.update(bar, advance=1, description=f"cells (last: {cell.key})")
+
+        with make_executor(executor, workers=workers, address=address, max_retries=max_retries) as engine:
+            try:
+                summary = run_sweep(out, grid, engine, force=force, on_plan=on_plan, on_cell=on_cell)
+            finally:
+                progress.stop()
+        console.print(summary_table(summary.summary))
+        timing = (
+            f"; {summary.cells_run} cells run on {executor}, median {median(summary.cell_seconds):.1f} s per cell"
+            if summary.cell_seconds
+            else ""
+        )
+        console.print(
+            f"{summary.out}: {summary.cells_total} cells ({summary.cells_skipped} already there{timing}); wrote "
+            + ", ".join(str(path) for path in summary.outputs)
+        )

@@ -1,0 +1,132 @@
+"""``conbots train-learner``: train A2C learners with and without the teacher, unit by unit.
+
+Thin: parses the flags into :class:`conbots_cli.learners.training.LearnerRunConfig` (flags override the
+``--config`` file), shows progress and calls :func:`conbots_cli.learners.training.train_run`. See
+``docs/learners.md``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from statistics import median
+from typing import Any
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from conbots_cli.runtime.config import build_config
+from conbots_cli.learners.training import LearnerRunConfig, train_run
+from conbots_cli.runtime.runs import ChainWork, Event
+
+console = Console(highlight=False, soft_wrap=True)
+
+
+class TrainingProgress:
+    """Rich progress bars: learners (chains) done, game units done, and one bar per running unit."""
+
+    def __init__(self, progress: Progress) -> None:
+        self.progress = progress
+        self.chains: TaskID | None = None
+        self.units: TaskID | None = None
+        self.running: dict[tuple[int, str], TaskID] = {}
+
+    def plan(self, work: list[ChainWork]) -> None:
+        """Add the overall bars for ``work`` (finished chains count as done; the units bar counts
+        the snapshots this invocation has to write)."""
+        done_chains = sum(1 for w in work if w.done)
+        pending = sum(w.pending_units for w in work)
+        self.chains = self.progress.add_task("learners", total=len(work), completed=done_chains)
+        self.units = self.progress.add_task("game units", total=pending)
+
+    def __call__(self, event: Event) -> None:
+        key = (event.learner, event.condition)
+        label = f"  learner {event.learner} {event.condition} unit {event.unit}"
+        if event.kind == "unit_start":
+            if key in self.running:
+                self.progress.remove_task(self.running.pop(key))
+            self.running[key] = self.progress.add_task(label, total=event.value)
+        elif event.kind == "steps" and key in self.running:
+            self.progress.update(self.running[key], completed=event.value)
+        elif event.kind == "unit_done":
+            if key in self.running:
+                self.progress.remove_task(self.running.pop(key))
+            if self.units is not None:
+                self.progress.advance(self.units)
+        elif event.kind == "chain_done":
+            if key in self.running:
+                self.progress.remove_task(self.running.pop(key))
+            if self.chains is not None:
+                self.progress.advance(self.chains)
+
+
+def make_progress() -> Progress:
+    """The progress display shared by the learner commands."""
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=console,
+        transient=False,
+    )
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``train-learner`` to ``app``."""
+
+    @app.command("train-learner")
+    def train_learner(
+        out: Path = typer.Option(..., "--out", help="Run folder (created; rerun to resume)."),
+        config: Path | None = typer.Option(None, "--config", help="Run config file (TOML, YAML or JSON); flags override it."),
+        teacher: str | None = typer.Option(None, "--teacher", help="oracle (default), a teacher archive .zip or a teacher directory."),
+        modality: str | None = typer.Option(None, "--modality", help="Coupling modality HH, LL, HL or LH (default LH)."),
+        learners: int | None = typer.Option(None, "--learners", help="Learners (seeds) per condition (default 10)."),
+        units: int | None = typer.Option(None, "--units", help="Game units (default 7)."),
+        steps_per_unit: int | None = typer.Option(None, "--steps-per-unit", help="Training steps per game unit (default 1500)."),
+        conditions: str | None = typer.Option(None, "--conditions", help="Comma-separated: connected,alone (default both)."),
+        noise: str | None = typer.Option(None, "--noise", help="Learner's visual noise: normal, uniform, uniform-redraw, none."),
+        noise_level: float | None = typer.Option(None, "--noise-level", help="normal: standard deviation (16); uniform: radius (4)."),
+        step_scale: float | None = typer.Option(None, "--step-scale", help="Learner's step scale c (default 1)."),
+        offset: str | None = typer.Option(None, "--offset", help="FC offset: constant, random or a number."),
+        seed: int | None = typer.Option(None, "--seed", help="Run seed (default 0); every other seed is derived from it."),
+        workers: int = typer.Option(1, "--workers", min=1, help="Worker processes (results do not depend on it)."),
+        force: bool = typer.Option(False, "--force", help="Start over: remove the run's snapshots and scores first."),
+    ) -> None:
+        """Train A2C learners (SB3 defaults) with and without the teacher, saving a snapshot per game unit."""
+        run_config = build_config(
+            LearnerRunConfig,
+            config,
+            **{
+                "teacher": teacher,
+                "env.coupling.modality": modality,
+                "learners": learners,
+                "units": units,
+                "steps_per_unit": steps_per_unit,
+                "conditions": conditions,
+                "env.noise.kind": noise,
+                "env.noise.level": noise_level,
+                "env.step_scale": step_scale,
+                "env.offset": offset,
+                "seed": seed,
+            },
+        )
+        progress = make_progress()
+        display = TrainingProgress(progress)
+
+        def on_plan(work: list[ChainWork]) -> None:  # called once the inputs are validated
+            display.plan(work)
+            progress.start()
+
+        try:
+            summary = train_run(out, run_config, workers=workers, force=force, on_event=display, on_plan=on_plan)
+        finally:
+            progress.stop()
+        for note in summary.notes:
+            console.print(f"[yellow]note:[/] {note}")
+        timing: Any = f", median {median(summary.seconds):.2f} s per unit" if summary.seconds else ""
+        console.print(
+            f"{summary.run_dir}: {summary.units_trained} snapshots written, {summary.units_skipped} already there "
+            f"(of {summary.units_total}){timing}"
+        )

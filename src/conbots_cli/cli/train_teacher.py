@@ -1,0 +1,269 @@
+"""``conbots train-teacher`` (GAIL) and ``conbots teacher-card`` (a teacher's quality summary).
+
+Thin: parse flags, build the validated config, show progress, call
+:func:`conbots_cli.teachers.gail.train_teacher` or :func:`conbots_cli.teachers.quality.teacher_summary`.
+See ``docs/teacher.md``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+
+from conbots_cli.errors import ConbotsError
+
+console = Console(highlight=False)
+
+
+def _expert_from_recordings(recordings: Path, out: Path, modality: str | None) -> Path:
+    """Run the record-import stage on ``recordings`` into ``out/expert/``; the modality's file.
+
+    An import already in ``out/expert/`` of the same recording (same SHA-256) is reused, so that a
+    resumed run sees the very same expert file (a fresh ``.npz`` has new zip timestamps, hence a
+    new checksum).
+    """
+    from conbots_cli.runtime.io import sha256_file
+    from conbots_cli.data.recordings import dataset_file_name, import_recording
+
+    if not recordings.is_file():
+        raise ConbotsError(f"recordings {recordings}: not found")
+    folder = out / "expert"
+    available: list[str] = []
+    try:
+        previous = json.loads((folder / "manifest.json").read_text(encoding="utf-8"))
+        if previous.get("source", {}).get("sha256") == sha256_file(recordings):
+            available = sorted(m for m, entry in previous.get("datasets", {}).items() if (folder / entry["file"]).is_file())
+    except (OSError, ValueError, AttributeError, KeyError, TypeError):
+        available = []
+    if not available:
+        result = import_recording(recordings, folder, command={"by": "train-teacher", "recordings": str(recordings)})
+        available = sorted(result.datasets)
+    if modality is None:
+        if len(available) != 1:
+            raise ConbotsError(
+                f"recordings {recordings}: hold modalities {', '.join(available)}; choose one with --modality"
+            )
+        modality = available[0]
+    if modality not in available:
+        raise ConbotsError(f"recordings {recordings}: no {modality} trials (found {', '.join(available) or 'none'})")
+    return folder / dataset_file_name(modality)
+
+
+def _coupling_given(config: Path | None) -> bool:
+    """Whether the config file sets ``env.coupling.modality`` or ``env.coupling.stiffness``."""
+    if config is None:
+        return False
+    from conbots_cli.runtime.io import read_config_file
+
+    env = read_config_file(config).get("env")
+    coupling = env.get("coupling") if isinstance(env, dict) else None
+    return isinstance(coupling, dict) and ("modality" in coupling or "stiffness" in coupling)
+
+
+def _metrics_table(title: str, metrics: dict[str, Any]) -> Table:
+    table = Table(title=title, show_header=True, header_style="bold")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for key, value in metrics.items():
+        shown = f"{value:.4g}" if isinstance(value, float) else str(value)
+        table.add_row(key, shown)
+    return table
+
+
+def train_teacher_command(
+    expert: Path = typer.Option(None, "--expert", help="Expert dataset .npz (from `conbots record-import`)."),
+    recordings: Path = typer.Option(
+        None, "--recordings", help="A recording CSV/Parquet: imported into OUT/expert/ first (instead of --expert)."
+    ),
+    out: Path = typer.Option(..., "--out", help="Output folder (manifest, metrics.jsonl, snapshots/, teacher/)."),
+    modality: str = typer.Option(
+        None, "--modality", help="HH, LL, HL or LH (first letter: on the teacher); default: the data's."
+    ),
+    config: Path = typer.Option(None, "--config", help="TOML/YAML/JSON config (env, gail, timesteps, …)."),
+    timesteps: int = typer.Option(None, "--timesteps", help="Environment steps in total (default 300000)."),
+    snapshots: int = typer.Option(None, "--snapshots", help="Teacher versions saved over training (default 10)."),
+    seed: int = typer.Option(None, "--seed", help="Seed of the run (default 0)."),
+    resume: bool = typer.Option(False, "--resume", help="Continue the run in OUT from its last snapshot."),
+    force: bool = typer.Option(False, "--force", help="Discard the run in OUT and start over."),
+    threads: int = typer.Option(
+        1, "--threads", min=1, help="torch threads (the networks are tiny: more threads mostly add contention)."
+    ),
+) -> None:
+    """Train a virtual teacher by GAIL (TRPO generator) from expert demonstrations."""
+    from conbots_cli.board import physics
+    from conbots_cli.runtime.config import build_config
+    from conbots_cli.data.expert import load_expert_dataset
+    from conbots_cli.teachers.gail import TeacherTrainingConfig, train_teacher
+    from conbots_cli.runtime.io import sha256_file
+    from conbots_cli.teachers.quality import tracking_quality
+
+    if (expert is None) == (recordings is None):
+        raise ConbotsError("give exactly one of --expert FILE.npz or --recordings FILE")
+    if resume and force:
+        raise ConbotsError("--resume and --force exclude each other")
+    if modality is not None and modality.upper() not in physics.MODALITIES:
+        raise ConbotsError(f"--modality {modality!r}: expected one of {', '.join(physics.MODALITIES)}")
+    modality = modality.upper() if modality else None
+    if recordings is not None:
+        expert = _expert_from_recordings(recordings, out, modality)
+    dataset = load_expert_dataset(expert)
+    if modality is None and not _coupling_given(config):
+        modality = dataset.modality
+    run = build_config(
+        TeacherTrainingConfig,
+        config,
+        **{"env.coupling.modality": modality, "timesteps": timesteps, "snapshots": snapshots, "seed": seed},
+    )
+    if run.env.coupling.stiffness is None and run.env.coupling.modality != dataset.modality:
+        raise ConbotsError(
+            f"--modality {run.env.coupling.modality}: the expert data {expert} are {dataset.modality}; "
+            "train on data of the same modality (or give explicit env.coupling.stiffness)"
+        )
+
+    def metric_fn(teacher: Any) -> dict[str, float]:
+        return tracking_quality(teacher, run.eval_episodes, run.env)
+
+    total = run.iterations * run.gail.timesteps_per_iteration
+    console.print(
+        f"GAIL teacher: {dataset.modality} data ({dataset.n_trajectories} trajectories, {dataset.n_transitions} "
+        f"transitions{', synthetic' if dataset.synthetic else ''}), {run.iterations} iterations × "
+        f"{run.gail.timesteps_per_iteration} steps, {run.snapshots} snapshots → {out}"
+    )
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        TextColumn("{task.fields[info]}"),
+        console=console,
+        transient=False,
+    ) as progress:
+        task = progress.add_task("train-teacher", total=total, info="")
+
+        def on_iteration(metrics: dict[str, Any]) -> None:
+            progress.update(
+                task,
+                completed=metrics["iteration"] * run.gail.timesteps_per_iteration,
+                info=(
+                    f"it {metrics['iteration']}/{run.iterations}  D acc e/g {metrics['d_expert_accuracy']:.2f}/"
+                    f"{metrics['d_generator_accuracy']:.2f}  r {metrics['gail_reward_mean']:.3f}  "
+                    f"tracking {metrics['tracking_similarity']:.3f}"
+                ),
+            )
+
+        def on_rollout(steps: int) -> None:
+            progress.advance(task, steps)
+
+        result = train_teacher(
+            run,
+            dataset,
+            out,
+            data_checksum=sha256_file(expert),
+            data_source=dataset.source,
+            resume=resume,
+            force=force,
+            metric_fn=metric_fn,
+            on_iteration=on_iteration,
+            on_rollout=on_rollout,
+            threads=threads,
+        )
+        progress.update(task, completed=total)
+    if result.resumed_from is not None:
+        console.print(f"resumed after iteration {result.resumed_from}")
+    if result.metrics:
+        last = {key: value for key, value in result.metrics[-1].items() if key != "seconds"}
+        console.print(_metrics_table("last iteration", last))
+    console.print(f"teacher: {result.teacher_dir}  (snapshots: {out / 'snapshots'})")
+
+
+def teacher_card_command(
+    path: str = typer.Argument(..., help="A teacher: directory / teacher.json, an archive .zip, or 'oracle'."),
+    expert: Path = typer.Option(
+        None, "--expert", help="Expert dataset .npz for the AUC (default: an archive's own demonstrations)."
+    ),
+    episodes: int = typer.Option(10, "--episodes", min=1, help="Fixed FC episodes of the tracking score."),
+    modality: str = typer.Option(None, "--modality", help="Coupling (default: the teacher's card, else the data's)."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the episodes, the split and the discriminator."),
+    discriminator_steps: int = typer.Option(2000, "--discriminator-steps", min=1, help="Adam steps of the fresh discriminator."),
+    json_out: Path = typer.Option(None, "--json", help="Also write the summary as JSON here."),
+) -> None:
+    """A teacher's quality: FC tracking with the heuristic learner, and how well a fresh
+    discriminator tells it from the expert (held-out ROC AUC; 0.5 = indistinguishable)."""
+    from conbots_cli.board import physics
+    from conbots_cli.data.expert import load_expert_dataset
+    from conbots_cli.teachers.gail import TeacherEnvConfig
+    from conbots_cli.runtime.io import write_json_atomic
+    from conbots_cli.teachers.quality import teacher_summary
+    from conbots_cli.teachers.policies import resolve_teacher
+
+    if modality is not None and modality.upper() not in physics.MODALITIES:
+        raise ConbotsError(f"--modality {modality!r}: expected one of {', '.join(physics.MODALITIES)}")
+    teacher = resolve_teacher(path)
+    dataset = None
+    data_label = None
+    if expert is not None:
+        dataset = load_expert_dataset(expert)
+        data_label = str(expert)
+    elif str(path).lower().endswith(".zip"):
+        from conbots_cli.data.sax import load_archive_expert_dataset
+
+        dataset = load_archive_expert_dataset(path)
+        data_label = f"{Path(path).name} (its own demonstrations)"
+    card = getattr(teacher, "card", {}) or {}
+    coupling: dict[str, Any] = {}
+    if modality is not None:
+        coupling["modality"] = modality.upper()
+    elif card.get("modality"):
+        coupling["modality"] = card["modality"]
+    elif card.get("stiffness"):
+        coupling["stiffness"] = card["stiffness"]
+    elif dataset is not None:
+        coupling["modality"] = dataset.modality
+    env = TeacherEnvConfig.model_validate({"coupling": coupling})
+    with console.status("evaluating the teacher…"):
+        summary = teacher_summary(
+            teacher, expert=dataset, env=env, episodes=episodes, seed=seed, discriminator_steps=discriminator_steps
+        )
+    stiffness = env.coupling.resolve()
+    summary = {
+        "teacher": str(path),
+        "source": card.get("source"),
+        "coupling": env.coupling.modality if env.coupling.stiffness is None else None,
+        "stiffness": [stiffness.teacher, stiffness.learner],
+        "expert": data_label,
+        **summary,
+    }
+    table = Table(title=f"teacher {path}", header_style="bold")
+    table.add_column("measure")
+    table.add_column("value", justify="right")
+    table.add_column("meaning")
+    table.add_row("coupling", str(summary["coupling"] or summary["stiffness"]), "springs (teacher, learner); heuristic learner attached")
+    table.add_row("FC tracking similarity", f"{summary['tracking_similarity']:.3f}", f"mean over {episodes} FC episodes; 1 = on the cursor")
+    table.add_row("FC Fréchet distance", f"{summary['tracking_frechet']:.2f}", "board units, mean")
+    table.add_row("teacher–target distance", f"{summary['teacher_target_distance']:.2f}", "board units, mean over steps")
+    if dataset is not None:
+        table.add_row("discriminator AUC (held out)", f"{summary['auc']:.3f}", "0.5 = moves like the expert, 1 = separable")
+        table.add_row("discriminator AUC (train)", f"{summary['auc_train']:.3f}", f"{summary['train_trajectories']} / {summary['held_out_trajectories']} trajectories")
+        table.add_row("expert data", str(data_label), "")
+    else:
+        table.add_row("discriminator AUC", "—", "give --expert FILE.npz to measure it")
+    console.print(table)
+    if json_out is not None:
+        write_json_atomic(json_out, summary)
+        console.print(f"wrote {json_out}")
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``train-teacher`` and ``teacher-card`` to the ``conbots`` app."""
+    app.command("train-teacher")(train_teacher_command)
+    app.command("teacher-card")(teacher_card_command)
+
+
+__all__ = ["register", "teacher_card_command", "train_teacher_command"]

@@ -1,0 +1,289 @@
+"""Reading the paper authors' published teacher archives (``HH_teacher.zip`` …) safely.
+
+The archives were written by the TF1-era stable-baselines GAIL. Their ``data`` member is JSON; its
+``expert_dataset[":serialized:"]`` entry is a base64 pickle of a
+``stable_baselines.gail.dataset.dataset.ExpertDataset`` whose state holds the recorded human
+demonstrations (``observations`` N×6, ``actions`` N×2, ``returns`` N booleans).
+
+A pickle can run arbitrary code on load, so it is read with :class:`RestrictedUnpickler`: its
+``find_class`` admits only the globals that numpy array reconstruction needs, plus the
+``ExpertDataset`` class name, which is mapped to the inert stand-in :class:`ArchivedExpertDataset`
+(stable_baselines is never imported). Any other global is refused with a :class:`ConbotsError`
+before anything is called. ``pickletools.dis`` of the three published pickles shows exactly these
+globals: ``stable_baselines.gail.dataset.dataset.ExpertDataset``,
+``numpy.core.multiarray._reconstruct``, ``numpy.ndarray``, ``numpy.dtype`` and
+``numpy.core.multiarray.scalar`` (the two float counters ``avg_ret`` and ``std_ret``).
+
+The ``returns`` flags are true at the *last* transition of each trajectory in the published
+archives (``returns[0]`` is false, ``returns[-1]`` true, and every transition after a true flag
+starts a new trajectory at the board centre). :func:`episode_starts_from_returns` turns them into
+``episode_starts`` (true at the first transition).
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import io
+import json
+import pickle
+import re
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from conbots_cli.board import physics
+from conbots_cli.errors import ConbotsError
+from conbots_cli.data.expert import ExpertDataset
+
+MAX_MEMBER_BYTES = 256 * 1024 * 1024
+"""Refuse archive members larger than this (uncompressed) instead of reading them into memory."""
+
+
+def _numpy_multiarray() -> Any:
+    """numpy's ``multiarray`` module under its numpy 2 name (``numpy._core``) or numpy 1's."""
+    try:
+        from numpy._core import multiarray
+    except ImportError:  # numpy < 2
+        from numpy.core import multiarray  # type: ignore[no-redef]
+    return multiarray
+
+
+class ArchivedExpertDataset:
+    """Inert stand-in for ``stable_baselines.gail.dataset.dataset.ExpertDataset``.
+
+    Unpickling creates it without calling anything and hands it the pickled state dict, which it
+    only stores in :attr:`state`.
+    """
+
+    def __init__(self) -> None:
+        self.state: dict[str, Any] = {}
+
+    def __setstate__(self, state: Any) -> None:
+        if not isinstance(state, dict):
+            raise pickle.UnpicklingError(f"expected a state dict, got {type(state).__name__}")
+        self.state = state
+
+
+def _allowed_globals() -> dict[tuple[str, str], Any]:
+    multiarray = _numpy_multiarray()
+    allowed: dict[tuple[str, str], Any] = {
+        ("numpy", "ndarray"): np.ndarray,
+        ("numpy", "dtype"): np.dtype,
+        ("stable_baselines.gail.dataset.dataset", "ExpertDataset"): ArchivedExpertDataset,
+    }
+    for module in ("numpy.core.multiarray", "numpy._core.multiarray"):
+        allowed[(module, "_reconstruct")] = multiarray._reconstruct
+        allowed[(module, "scalar")] = multiarray.scalar
+    return allowed
+
+
+class RestrictedUnpickler(pickle.Unpickler):
+    """An unpickler that resolves only an explicit allow-list of globals.
+
+    ``find_class`` is the single path by which a pickle reaches a Python object by name (opcodes
+    GLOBAL, STACK_GLOBAL, INST, OBJ); everything not in the list raises :class:`ConbotsError`
+    ``"archive X: pickle refers to module.name, refused"`` before it is imported or called.
+    Persistent ids are refused by the base class (no ``persistent_load``).
+    """
+
+    def __init__(self, data: bytes, origin: str) -> None:
+        super().__init__(io.BytesIO(data))
+        self.origin = origin
+        self._allowed = _allowed_globals()
+
+    def find_class(self, module: str, name: str) -> Any:
+        try:
+            return self._allowed[(module, name)]
+        except KeyError:
+            raise ConbotsError(f"archive {self.origin}: pickle refers to {module}.{name}, refused") from None
+
+
+def restricted_loads(data: bytes, origin: str) -> Any:
+    """Unpickle ``data`` with :class:`RestrictedUnpickler`; malformed pickles → :class:`ConbotsError`."""
+    try:
+        return RestrictedUnpickler(data, origin).load()
+    except ConbotsError:
+        raise
+    except Exception as exc:  # a corrupt pickle can fail in many ways; all mean "unreadable"
+        raise ConbotsError(f"archive {origin}: expert dataset pickle is unreadable ({type(exc).__name__}: {exc})") from None
+
+
+def read_archive_member(path: str | Path, member: str) -> bytes:
+    """The bytes of one member of an archive zip (size-checked)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConbotsError(f"archive {path}: not found")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            try:
+                info = archive.getinfo(member)
+            except KeyError:
+                raise ConbotsError(f"archive {path}: no {member!r} member, expected a stable-baselines model zip") from None
+            if info.file_size > MAX_MEMBER_BYTES:
+                raise ConbotsError(
+                    f"archive {path}: member {member!r} is {info.file_size} bytes, more than the limit {MAX_MEMBER_BYTES}"
+                )
+            return archive.read(info)
+    except ConbotsError:
+        raise
+    except (zipfile.BadZipFile, OSError, RuntimeError, NotImplementedError) as exc:
+        raise ConbotsError(f"archive {path}: not a readable zip ({exc})") from None
+
+
+def read_archive_data(path: str | Path) -> dict[str, Any]:
+    """The archive's ``data`` member parsed as JSON (a dict)."""
+    raw = read_archive_member(path, "data")
+    try:
+        data = json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise ConbotsError(f"archive {path}: member 'data' is not JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise ConbotsError(f"archive {path}: member 'data' is not a JSON object")
+    return data
+
+
+def read_expert_state(path: str | Path) -> dict[str, Any]:
+    """The state dict of the archive's pickled ``ExpertDataset``, read with the restricted unpickler."""
+    data = read_archive_data(path)
+    entry = data.get("expert_dataset")
+    if not isinstance(entry, dict) or not isinstance(entry.get(":serialized:"), str):
+        raise ConbotsError(f"archive {path}: data has no expert_dataset[':serialized:'] string")
+    try:
+        payload = base64.b64decode(entry[":serialized:"], validate=True)
+    except (binascii.Error, ValueError) as exc:
+        raise ConbotsError(f"archive {path}: expert_dataset[':serialized:'] is not base64 ({exc})") from None
+    obj = restricted_loads(payload, str(path))
+    if not isinstance(obj, ArchivedExpertDataset):
+        raise ConbotsError(
+            f"archive {path}: expert dataset pickle holds a {type(obj).__name__}, expected an ExpertDataset"
+        )
+    return obj.state
+
+
+def modality_from_name(path: str | Path) -> str | None:
+    """The modality a file name starts with (``HL_teacher.zip`` → ``HL``), or ``None``."""
+    match = re.match(r"^(HH|HL|LH|LL)(?![A-Za-z])", Path(path).name, flags=re.IGNORECASE)
+    return match.group(1).upper() if match else None
+
+
+def _flags_first(returns: NDArray[Any]) -> bool:
+    """Whether ``returns`` flags first transitions (starts true, ends false) rather than last ones."""
+    flags = np.asarray(returns, dtype=bool)
+    return bool(flags.size and flags[0] and not flags[-1])
+
+
+def episode_starts_from_returns(returns: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """``episode_starts`` ``(N,)`` from the archive's ``returns`` flags ``(N,)``.
+
+    The published archives flag the last transition of each trajectory; a flag array that starts
+    true and ends false is taken to flag first transitions instead and is returned as is.
+    """
+    flags = np.asarray(returns, dtype=bool)
+    if _flags_first(flags):
+        return flags.copy()
+    starts = np.zeros_like(flags)
+    if flags.size:
+        starts[0] = True
+        starts[1:] = flags[:-1]
+    return starts
+
+
+def _array(state: dict[str, Any], key: str, path: Path) -> NDArray[Any]:
+    value = state.get(key)
+    if not isinstance(value, np.ndarray):
+        raise ConbotsError(f"archive {path}: expert dataset has no {key!r} array")
+    if value.dtype.kind not in "biuf":
+        raise ConbotsError(f"archive {path}: expert dataset {key!r} has dtype {value.dtype}, expected numbers")
+    return value
+
+
+def load_archive_expert_dataset(path: str | Path, modality: str | None = None) -> ExpertDataset:
+    """The human demonstrations of a published archive as an :class:`ExpertDataset`.
+
+    ``modality`` defaults to the file name's prefix (``HH_teacher.zip`` → HH). Observations
+    ``(N, 6)`` are kept as stored (already divided by 60), actions ``(N, 2)`` in board units per
+    step; ``episode_starts`` comes from ``returns`` (see :func:`episode_starts_from_returns`).
+    """
+    path = Path(path)
+    name = (modality or modality_from_name(path) or "").upper()
+    if name not in physics.MODALITIES:
+        shown = modality if modality else f"none in the file name {path.name!r}"
+        raise ConbotsError(f"archive {path}: modality {shown}: expected one of {', '.join(physics.MODALITIES)} (use --modality)")
+    state = read_expert_state(path)
+    observations = _array(state, "observations", path)
+    actions = _array(state, "actions", path)
+    returns = _array(state, "returns", path)
+    if returns.ndim != 1 or returns.shape[0] != observations.shape[0]:
+        raise ConbotsError(
+            f"archive {path}: returns has shape {returns.shape}, expected ({observations.shape[0]},)"
+        )
+    return ExpertDataset(
+        observations=observations,
+        actions=actions,
+        episode_starts=episode_starts_from_returns(returns.astype(bool)),
+        modality=name,
+        source=f"archive {path.name}",
+        synthetic=False,
+        metadata={
+            "archive": path.name,
+            "num_transition": _plain(state.get("num_transition")),
+            "num_traj": _plain(state.get("num_traj")),
+            "returns_flag": "first transition" if _flags_first(returns) else "last transition",
+        },
+    )
+
+
+def _plain(value: Any) -> Any:
+    """A JSON-friendly copy of a small counter from the pickled state."""
+    if isinstance(value, np.generic):
+        return value.item()
+    return value if isinstance(value, (int, float, str, bool, type(None))) else repr(value)
+
+
+def import_archive(
+    path: str | Path,
+    out: str | Path,
+    *,
+    modality: str | None = None,
+    command: dict[str, Any] | None = None,
+    with_teacher: bool = True,
+) -> Any:
+    """Import a published archive into ``out``: its demonstrations as ``expert_<M>.npz`` (+ card),
+    its policy as a teacher in the project's format under ``out/teacher/``
+    (:func:`conbots_cli.teachers.policies.save_teacher`), and ``manifest.json`` last.
+
+    Returns a :class:`conbots_cli.data.recordings.ImportResult`.
+    """
+    from conbots_cli.runtime.io import sha256_file
+    from conbots_cli.data.recordings import ImportResult, write_import
+
+    path = Path(path)
+    dataset = load_archive_expert_dataset(path, modality)
+    extra: dict[str, Any] = {}
+    if with_teacher:
+        from conbots_cli.teachers.policies import load_archive_teacher, save_teacher
+
+        teacher = load_archive_teacher(path)
+        stiffness = physics.MODALITIES[dataset.modality]
+        card = {
+            **teacher.card,
+            "modality": dataset.modality,
+            "stiffness": [stiffness.teacher, stiffness.learner],
+            "expert_dataset": f"../expert_{dataset.modality}.npz",
+        }
+        directory = save_teacher(teacher, Path(out) / "teacher", card)
+        dataset.metadata["data_checksum"] = teacher.card.get("data_checksum")
+        extra["teacher"] = {"directory": directory.name, "source": teacher.card.get("source")}
+    source = {
+        "path": str(path),
+        "format": "sax",
+        "sha256": sha256_file(path),
+        "label": dataset.source,
+        "archive_member": "data: expert_dataset[':serialized:'] (restricted unpickler)",
+    }
+    manifest = write_import(out, {dataset.modality: dataset}, source=source, command=command or {}, extra=extra)
+    return ImportResult(manifest, {dataset.modality: dataset})

@@ -1,0 +1,1 @@
+"""Evaluation: rollouts of learner snapshots on task episodes and their scores."""

@@ -1,0 +1,1 @@
+"""Experiments: compositions of the stages (the whole protocol, the robustness sweep)."""

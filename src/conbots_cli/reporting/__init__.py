@@ -1,0 +1,1 @@
+"""Reporting: the report's document, its renderers and its figures."""

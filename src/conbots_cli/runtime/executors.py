@@ -1,0 +1,365 @@
+"""One interface for running independent tasks: in this process, a local process pool, or Ray.
+
+An :class:`Executor` runs a module-level function over a list of independent, picklable tasks and
+yields ``(index, result)`` pairs *as they finish* (:meth:`Executor.map_unordered`), so the caller
+can store every result the moment it exists (that is what makes a sweep resumable). The function
+must not depend on which process or machine runs it: the robustness sweep's cells derive every
+seed from the config and their own coordinates, so their results are identical whichever executor
+runs them and however many workers it has.
+
+Three executors:
+
+* :class:`SerialExecutor` (``serial``): in this process, one task after another. No isolation: a
+  crash of the task is a crash of the caller. For debugging and small runs.
+* :class:`LocalExecutor` (``local``, the default): a ``concurrent.futures.ProcessPoolExecutor`` with
+  ``workers`` processes started with the ``spawn`` method (no fork of a process that holds torch
+  threads or a Ray connection). At most ``workers`` tasks are in flight at a time.
+* :class:`RayExecutor` (``ray``): Ray tasks (``pip install 'conbots[ray]'``). ``address=None``
+  starts a private local Ray instance with ``workers`` CPUs (shut down again on :meth:`close`);
+  ``"auto"`` joins the cluster of this node (``ray start --head`` / ``ray start --address …``);
+  ``"HOST:PORT"`` joins the cluster whose head is there (the driver must run on a cluster node);
+  ``"ray://HOST:10001"`` connects through Ray Client. When Ray is already initialised in this
+  process (e.g. by a test or a notebook) that connection is used and left open.
+
+Retries (the same rule for both parallel executors)
+---------------------------------------------------
+A task whose *worker dies* (killed, out of memory, segfault, a lost node) is run again, up to
+``max_retries`` times (default 3, Ray's own default); after that the executor raises a one-line
+:class:`ConbotsError`. An *exception raised by the task* is not retried: it is a bug or bad input,
+and running it again would fail the same way; it is re-raised in the caller (Ray's
+``retry_exceptions=False``).
+
+* Ray: ``ray.remote(max_retries=…)``; Ray reschedules a task whose worker process or node died.
+* Local: a dead worker breaks the whole ``ProcessPoolExecutor`` (every unfinished future fails
+  with ``BrokenProcessPool``, and the pool cannot say which task killed it). The executor then
+  starts a new pool and resubmits every task that was in flight; each of them is charged one
+  attempt, the innocent ones included. At most ``workers`` tasks are in flight (running, or handed
+  to the pool and about to run), so with one worker exactly the task that died is charged, and
+  with N workers a crash costs each of the up to N tasks in flight one attempt: keep
+  ``max_retries`` ≥ 1 per crash you want to survive.
+
+Stopping
+--------
+If the caller stops consuming (an exception, Ctrl-C, ``close()``), tasks not started are cancelled
+and running ones are stopped: the local pool's worker processes are terminated, Ray tasks are
+cancelled with ``force=True``. Finished results already yielded are the caller's to keep.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import multiprocessing
+import os
+import sys
+from collections import deque
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any, Protocol, TypeVar, runtime_checkable
+
+from conbots_cli.errors import ConbotsError
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+EXECUTORS: tuple[str, ...] = ("local", "ray", "serial")
+DEFAULT_MAX_RETRIES = 3
+"""Attempts after the first for a task whose worker died (Ray's default ``max_retries``)."""
+RAY_INSTALL_HINT = "pip install 'conbots[ray]'"
+
+
+@runtime_checkable
+class Executor(Protocol):
+    """Runs ``fn`` over independent tasks; see the module docstring for the contract."""
+
+    name: str
+    workers: int
+    max_retries: int
+
+    def map_unordered(self, fn: Callable[[T], R], tasks: Sequence[T]) -> Iterator[tuple[int, R]]:
+        """Yield ``(index into tasks, fn(tasks[index]))`` for every task, in completion order.
+
+        ``fn`` must be a module-level (importable) function and the tasks and results picklable.
+        A task's exception is re-raised here; a task whose worker died is retried (module
+        docstring). Closing the iterator early stops the remaining work.
+        """
+        ...
+
+    def describe(self) -> dict[str, Any]:
+        """What ran the work, for a manifest: ``executor``, ``workers`` and the like."""
+        ...
+
+    def close(self) -> None:
+        """Release the executor's resources (a pool, a private Ray instance)."""
+        ...
+
+
+class _ExecutorBase:
+    """Context-manager support shared by the executors."""
+
+    name = "base"
+    workers = 1
+    max_retries = DEFAULT_MAX_RETRIES
+
+    def close(self) -> None:
+        """Nothing to release by default."""
+
+    def describe(self) -> dict[str, Any]:
+        return {"executor": self.name, "workers": self.workers, "max_retries": self.max_retries}
+
+    def __enter__(self) -> Any:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class SerialExecutor(_ExecutorBase):
+    """Every task in this process, in order (no isolation, so no retries)."""
+
+    name = "serial"
+
+    def __init__(self) -> None:
+        self.workers = 1
+        self.max_retries = 0
+
+    def map_unordered(self, fn: Callable[[T], R], tasks: Sequence[T]) -> Iterator[tuple[int, R]]:
+        for index, task in enumerate(tasks):
+            yield index, fn(task)
+
+
+def _check_counts(workers: int, max_retries: int) -> None:
+    if not isinstance(workers, int) or workers < 1:
+        raise ConbotsError(f"--workers {workers}: expected a whole number >= 1")
+    if not isinstance(max_retries, int) or max_retries < 0:
+        raise ConbotsError(f"--max-retries {max_retries}: expected a whole number >= 0")
+
+
+def _single_thread_worker() -> None:
+    """Initializer of a local worker: one OpenMP/BLAS thread (torch reads the variable when it is
+    imported), so workers do not oversubscribe the CPUs. Tasks that use torch should still set its
+    thread count themselves, as the robustness cells do; torch is not imported here, so a worker
+    that never needs it starts fast."""
+    for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ.setdefault(name, "1")
+    if "torch" in sys.modules:  # pragma: no cover - only with a fork-like start
+        sys.modules["torch"].set_num_threads(1)
+
+
+class LocalExecutor(_ExecutorBase):
+    """A pool of ``workers`` spawned processes, with retries of tasks whose worker died."""
+
+    name = "local"
+
+    def __init__(self, workers: int = 1, max_retries: int = DEFAULT_MAX_RETRIES) -> None:
+        _check_counts(workers, max_retries)
+        self.workers = workers
+        self.max_retries = max_retries
+        self.restarts = 0
+        """Pools started again after a worker died (for the caller's summary)."""
+        self._pool: concurrent.futures.ProcessPoolExecutor | None = None
+
+    def _new_pool(self) -> concurrent.futures.ProcessPoolExecutor:
+        return concurrent.futures.ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_single_thread_worker,
+        )
+
+    def _discard_pool(self) -> None:
+        """Shut the pool down without waiting and terminate its processes (they may be running)."""
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        # ProcessPoolExecutor has no public way to stop running work before Python 3.14
+        # (terminate_workers); its process table is the documented-in-source way to reach them.
+        processes = list(getattr(pool, "_processes", {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            if process.is_alive():
+                process.terminate()
+        for process in processes:
+            process.join(timeout=5)
+
+    def map_unordered(self, fn: Callable[[T], R], tasks: Sequence[T]) -> Iterator[tuple[int, R]]:
+        attempts = [0] * len(tasks)
+        waiting: deque[int] = deque(range(len(tasks)))
+        running: dict[concurrent.futures.Future[Any], int] = {}
+        try:
+            while waiting or running:
+                if self._pool is None:
+                    self._pool = self._new_pool()
+                while waiting and len(running) < self.workers:
+                    index = waiting.popleft()
+                    running[self._pool.submit(fn, tasks[index])] = index
+                done, _ = concurrent.futures.wait(running, return_when=concurrent.futures.FIRST_COMPLETED)
+                broken = False
+                for future in done:
+                    index = running.pop(future)
+                    error = future.exception()
+                    if error is None:
+                        yield index, future.result()
+                    elif isinstance(error, BrokenProcessPool):
+                        broken = True
+                        self._charge(index, attempts, waiting)
+                    else:
+                        raise error
+                if broken:
+                    # every other task in flight dies with the pool: charge and resubmit them too
+                    for future, index in list(running.items()):
+                        if future.done() and future.exception() is None:
+                            yield index, future.result()
+                        else:
+                            self._charge(index, attempts, waiting)
+                    running.clear()
+                    self._discard_pool()
+                    self.restarts += 1
+        finally:
+            if running:
+                self._discard_pool()
+
+    def _charge(self, index: int, attempts: list[int], waiting: deque[int]) -> None:
+        """Count one failed attempt of task ``index`` (its worker died) and requeue it, or give up."""
+        attempts[index] += 1
+        if attempts[index] > self.max_retries:
+            raise ConbotsError(
+                f"task {index}: its worker process died {attempts[index]} times (--max-retries {self.max_retries}); "
+                "finished work is kept, rerun the command to resume"
+            )
+        waiting.appendleft(index)
+
+    def close(self) -> None:
+        """Shut the pool down (waiting for idle workers to exit)."""
+        pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def import_ray() -> Any:
+    """The ``ray`` module, or a one-line :class:`ConbotsError` saying how to install it."""
+    try:
+        import ray
+    except ImportError:
+        raise ConbotsError(f"--executor ray needs Ray, which is not installed: {RAY_INSTALL_HINT}") from None
+    return ray
+
+
+class RayExecutor(_ExecutorBase):
+    """Ray tasks with ``max_retries`` for tasks whose worker died (module docstring)."""
+
+    name = "ray"
+
+    def __init__(
+        self,
+        address: str | None = None,
+        workers: int | None = None,
+        max_retries: int = DEFAULT_MAX_RETRIES,
+        *,
+        cpus_per_task: float = 1.0,
+    ) -> None:
+        _check_counts(workers if workers is not None else 1, max_retries)
+        if cpus_per_task <= 0:
+            raise ConbotsError(f"cpus per task {cpus_per_task}: expected a number > 0")
+        self.ray = import_ray()
+        self.address = address
+        self.max_retries = max_retries
+        self.cpus_per_task = cpus_per_task
+        self._owns_instance = False
+        if not self.ray.is_initialized():
+            self._connect(address, workers)
+        try:
+            total = self.ray.cluster_resources().get("CPU", 0)
+        except Exception:  # noqa: BLE001 - Ray Client may not report resources
+            total = 0
+        self.workers = int(total // cpus_per_task) if total else (workers or 1)
+
+    def _connect(self, address: str | None, workers: int | None) -> None:
+        options: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+        if address is None:
+            options["num_cpus"] = workers or os.cpu_count() or 1
+        elif workers is not None:
+            raise ConbotsError("--workers cannot be combined with --address: the cluster's CPUs decide how many tasks run at once")
+        try:
+            self.ray.init(address=address, **options)
+        except (ConnectionError, ValueError, RuntimeError) as exc:
+            where = address or "a new local instance"
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ConbotsError(f"ray: could not connect to {where} ({first})") from None
+        self._owns_instance = True
+
+    def describe(self) -> dict[str, Any]:
+        found = super().describe()
+        found.update({"address": self.address, "ray": getattr(self.ray, "__version__", "unknown")})
+        return found
+
+    def map_unordered(self, fn: Callable[[T], R], tasks: Sequence[T]) -> Iterator[tuple[int, R]]:
+        ray = self.ray
+        remote = ray.remote(num_cpus=self.cpus_per_task, max_retries=self.max_retries, retry_exceptions=False)(fn)
+        refs = {remote.remote(task): index for index, task in enumerate(tasks)}
+        try:
+            while refs:
+                ready, _ = ray.wait(list(refs), num_returns=1)
+                for ref in ready:
+                    index = refs.pop(ref)
+                    yield index, self._get(ref, index)
+        finally:
+            for ref in refs:
+                try:
+                    ray.cancel(ref, force=True)
+                except Exception:  # noqa: BLE001 - the task may have finished or its node gone
+                    pass
+
+    def _get(self, ref: Any, index: int) -> Any:
+        """The result of ``ref``; the task's own exception re-raised, a lost worker as ConbotsError."""
+        exceptions = self.ray.exceptions
+        try:
+            return self.ray.get(ref)
+        except exceptions.RayTaskError as exc:
+            cause = getattr(exc, "cause", None)
+            if isinstance(cause, BaseException):
+                raise cause from None
+            raise
+        except (exceptions.WorkerCrashedError, exceptions.NodeDiedError, exceptions.ObjectLostError) as exc:
+            raise ConbotsError(
+                f"task {index}: its Ray worker died {self.max_retries + 1} times (--max-retries {self.max_retries}; "
+                f"{type(exc).__name__}); finished work is kept, rerun the command to resume"
+            ) from None
+
+    def close(self) -> None:
+        """Shut down the Ray instance this executor started (a joined cluster is left running)."""
+        if self._owns_instance and self.ray.is_initialized():
+            self.ray.shutdown()
+        self._owns_instance = False
+
+
+def make_executor(
+    name: str, *, workers: int | None = None, address: str | None = None, max_retries: int = DEFAULT_MAX_RETRIES
+) -> Executor:
+    """The executor named ``name`` (``local``, ``ray`` or ``serial``) from the command's flags.
+
+    ``workers`` defaults to 1 for ``local``; for ``ray`` it sizes a private local instance (without
+    ``address``). ``address`` is only for ``ray``.
+    """
+    key = name.strip().lower()
+    if key not in EXECUTORS:
+        raise ConbotsError(f"--executor {name!r}: expected one of {', '.join(EXECUTORS)}")
+    if address is not None and key != "ray":
+        raise ConbotsError(f"--address {address!r} is only for --executor ray")
+    if key == "ray":
+        return RayExecutor(address=address, workers=workers, max_retries=max_retries)
+    if key == "serial":
+        if workers not in (None, 1):
+            raise ConbotsError(f"--workers {workers}: the serial executor runs one task at a time")
+        return SerialExecutor()
+    return LocalExecutor(workers=1 if workers is None else workers, max_retries=max_retries)
+
+
+__all__ = [
+    "DEFAULT_MAX_RETRIES",
+    "EXECUTORS",
+    "Executor",
+    "LocalExecutor",
+    "RayExecutor",
+    "SerialExecutor",
+    "import_ray",
+    "make_executor",
+]

@@ -1,0 +1,460 @@
+"""Run folders: layout, manifest, config-mismatch check, the work list, and running it in parallel.
+
+A learner run folder ``RUN`` (written by ``conbots train-learner``, read by ``conbots evaluate``)::
+
+    RUN/manifest.json                                     validated config, versions, seeds, teacher
+    RUN/learners/learner-00/connected/unit-00.{json,safetensors}   one snapshot per game unit
+    RUN/learners/learner-00/alone/unit-00.{json,safetensors}
+    RUN/evaluations/<task>-<coupling>/settings.json       one evaluation setting per task and coupling
+    RUN/evaluations/<task>-<coupling>/parts/learner-00/connected/unit-00.npz
+    RUN/scores.parquet, RUN/scores.csv                    the tidy score table (all evaluations)
+    RUN/paths/<task>-<coupling>.npz                       the learners' paths, for figures
+
+Resuming is by files: a (learner, condition, unit) is finished when its snapshot is complete
+(:func:`conbots_cli.learners.snapshots.is_complete`); rerunning a command does what is missing.
+
+What may change between invocations without ``--force``: the *scope* of the run
+(:data:`SCOPE_FIELDS`: how many learners and units, which conditions) — more units or learners
+extend a run, since every seed is derived from (run seed, learner, condition, unit) and not from the
+totals. Any other field, or the teacher's checksum, is a different experiment: the run refuses it
+with a one-line :class:`ConbotsError` naming the first differing field.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import hashlib
+import json
+import multiprocessing
+import queue as queue_module
+import shutil
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, TypeVar
+
+from conbots_cli.learners import snapshots
+from conbots_cli.errors import ConbotsError
+from conbots_cli.runtime.io import write_json_atomic
+
+RUN_FORMAT = "conbots-learner-run"
+RUN_FORMAT_VERSION = 1
+MANIFEST_FILE = "manifest.json"
+SCOPE_FIELDS: tuple[str, ...] = ("learners", "units", "conditions")
+"""Config fields that only set how much work a run holds; they may change between invocations."""
+OWNED_ENTRIES: tuple[str, ...] = ("learners", "evaluations", "paths", "scores.parquet", "scores.csv", MANIFEST_FILE)
+"""What ``--force`` removes from a run folder (nothing else in it is touched)."""
+
+
+def now_iso() -> str:
+    """The current time, UTC, ISO 8601 to the second."""
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+@dataclass(frozen=True)
+class RunLayout:
+    """Paths inside a run folder (see the module docstring)."""
+
+    root: Path
+
+    @property
+    def manifest(self) -> Path:
+        return self.root / MANIFEST_FILE
+
+    @property
+    def learners_dir(self) -> Path:
+        return self.root / "learners"
+
+    @property
+    def evaluations_dir(self) -> Path:
+        return self.root / "evaluations"
+
+    @property
+    def paths_dir(self) -> Path:
+        return self.root / "paths"
+
+    @property
+    def scores_parquet(self) -> Path:
+        return self.root / "scores.parquet"
+
+    @property
+    def scores_csv(self) -> Path:
+        return self.root / "scores.csv"
+
+    def chain_dir(self, learner: int, condition: str) -> Path:
+        return self.learners_dir / f"learner-{learner:02d}" / condition
+
+    def snapshot_stem(self, learner: int, condition: str, unit: int) -> Path:
+        """Stem of the snapshot of ``learner`` in ``condition`` after game unit ``unit``."""
+        return self.chain_dir(learner, condition) / f"unit-{unit:02d}"
+
+    def evaluation_dir(self, task: str, coupling: str) -> Path:
+        return self.evaluations_dir / f"{task}-{coupling}"
+
+    def part_path(self, task: str, coupling: str, learner: int, condition: str, unit: int) -> Path:
+        """The evaluation result of one snapshot on one task (an ``.npz``)."""
+        return (
+            self.evaluation_dir(task, coupling) / "parts" / f"learner-{learner:02d}" / condition / f"unit-{unit:02d}.npz"
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# Manifest and config comparison
+
+
+def flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested mappings as one level of dotted keys (``{"env": {"noise": {"level": 16}}}`` →
+    ``{"env.noise.level": 16}``); lists and tuples are values."""
+    flat: dict[str, Any] = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat.update(flatten(value, name + "."))
+        else:
+            flat[name] = list(value) if isinstance(value, tuple) else value
+    return flat
+
+
+def identity(config: Mapping[str, Any]) -> dict[str, Any]:
+    """The fields of a run config that define *what* is computed: all but the scope and the
+    teacher's spec (the teacher is compared by checksum, so a moved file is still the same)."""
+    return {key: value for key, value in flatten(config).items() if key not in SCOPE_FIELDS and key != "teacher"}
+
+
+def config_digest(config: Mapping[str, Any]) -> str:
+    """SHA-256 of the canonical JSON of :func:`identity` (recorded in every snapshot's card)."""
+    text = json.dumps(identity(config), sort_keys=True, default=str)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def config_differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> list[tuple[str, Any, Any]]:
+    """``(field, old value, new value)`` for every identity field that differs, sorted by field;
+    a field present on one side only shows ``None`` on the other."""
+    a, b = identity(old), identity(new)
+    return [(key, a.get(key), b.get(key)) for key in sorted(set(a) | set(b)) if a.get(key) != b.get(key)]
+
+
+def _shown(value: Any) -> str:
+    return json.dumps(value, default=str) if not isinstance(value, str) else value
+
+
+def read_manifest(layout: RunLayout) -> dict[str, Any] | None:
+    """The run's manifest, ``None`` when there is none; :class:`ConbotsError` when it is corrupt."""
+    path = layout.manifest
+    if not path.exists():
+        return None
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConbotsError(f"{path}: unreadable ({exc}); use --force to start over") from None
+    except json.JSONDecodeError as exc:
+        raise ConbotsError(f"{path}: not valid JSON ({exc.msg}, line {exc.lineno}); use --force to start over") from None
+    if not isinstance(manifest, dict) or manifest.get("format") != RUN_FORMAT or not isinstance(manifest.get("config"), dict):
+        raise ConbotsError(f"{path}: not a conbots learner-run manifest (field 'format' is not {RUN_FORMAT!r})")
+    return manifest
+
+
+def require_manifest(layout: RunLayout) -> dict[str, Any]:
+    """The run's manifest; :class:`ConbotsError` when ``layout.root`` is not a run folder."""
+    if not layout.root.is_dir():
+        raise ConbotsError(f"run folder {layout.root}: not found")
+    manifest = read_manifest(layout)
+    if manifest is None:
+        raise ConbotsError(f"run folder {layout.root}: no {MANIFEST_FILE} (not written by conbots train-learner)")
+    return manifest
+
+
+def check_compatible(layout: RunLayout, manifest: Mapping[str, Any], config: Mapping[str, Any], teacher_checksum: str) -> None:
+    """Raise :class:`ConbotsError` when ``config`` or the teacher differ from the run's manifest."""
+    differences = config_differences(manifest["config"], config)
+    old_checksum = (manifest.get("teacher") or {}).get("checksum")
+    if old_checksum != teacher_checksum:
+        old_spec = (manifest.get("teacher") or {}).get("spec")
+        differences.insert(
+            0, ("teacher", f"{old_spec} (checksum {str(old_checksum)[:12]})", f"{config.get('teacher')} (checksum {teacher_checksum[:12]})")
+        )
+    if differences:
+        field, a, b = differences[0]
+        more = f"; +{len(differences) - 1} more" if len(differences) > 1 else ""
+        raise ConbotsError(
+            f"{layout.root} was created with a different config (field {field}: {_shown(a)} vs {_shown(b)}{more}); "
+            "use --force to start over"
+        )
+
+
+def clear_run(layout: RunLayout) -> None:
+    """Remove what conbots wrote in a run folder (:data:`OWNED_ENTRIES`), for ``--force``."""
+    for name in OWNED_ENTRIES:
+        path = layout.root / name
+        try:
+            if path.is_dir():
+                shutil.rmtree(path)
+            elif path.exists():
+                path.unlink()
+        except OSError as exc:
+            raise ConbotsError(f"{path}: could not remove ({exc.strerror or exc})") from None
+
+
+def prepare_run(layout: RunLayout, manifest: dict[str, Any], force: bool) -> dict[str, Any]:
+    """Open (or create) the run folder for ``manifest`` (built by the caller) and write it.
+
+    An existing run must match (:func:`check_compatible`) unless ``force``, which first removes
+    everything conbots wrote there. A folder that exists, is not empty and holds no manifest is
+    refused unless ``force``. The manifest keeps the first ``created`` time of a resumed run.
+    Returns the manifest written.
+    """
+    root = layout.root
+    if root.exists() and not root.is_dir():
+        raise ConbotsError(f"run folder {root}: exists and is not a directory")
+    if force:
+        if root.is_dir():
+            clear_run(layout)
+    elif root.is_dir():
+        old = read_manifest(layout)
+        if old is None:
+            if any(root.iterdir()):
+                raise ConbotsError(f"run folder {root}: exists, is not empty and has no {MANIFEST_FILE}; choose another --out or use --force")
+        else:
+            check_compatible(layout, old, manifest["config"], manifest["teacher"]["checksum"])
+            manifest = {**manifest, "created": old.get("created", manifest.get("created"))}
+    write_json_atomic(layout.manifest, manifest)
+    return manifest
+
+
+# --------------------------------------------------------------------------------------------
+# Work list
+
+
+@dataclass(frozen=True)
+class ChainWork:
+    """What is left to do for one (learner, condition) chain of game units.
+
+    ``first_unit``..``last_unit`` are the units to produce (none when ``first_unit > last_unit``);
+    ``resume_from`` is the unit whose snapshot the chain continues from, or ``None`` to start from
+    a freshly initialised learner.
+    """
+
+    learner: int
+    condition: str
+    first_unit: int
+    last_unit: int
+    resume_from: int | None
+
+    @property
+    def done(self) -> bool:
+        return self.first_unit > self.last_unit
+
+    @property
+    def pending_units(self) -> int:
+        return max(0, self.last_unit - self.first_unit + 1)
+
+
+def snapshot_matches(layout: RunLayout, learner: int, condition: str, unit: int, digest: str) -> bool:
+    """Whether the snapshot of (learner, condition, unit) is complete and belongs to a run with the
+    config digest ``digest``."""
+    stem = layout.snapshot_stem(learner, condition, unit)
+    try:
+        card = snapshots.read_card(stem)
+    except ConbotsError:
+        return False
+    return (
+        card.get("unit") == unit
+        and card.get("learner") == learner
+        and card.get("condition") == condition
+        and card.get("config_digest") == digest
+    )
+
+
+def chain_work(
+    layout: RunLayout, learners: int, conditions: Sequence[str], units: int, first_unit: int, digest: str
+) -> list[ChainWork]:
+    """The work list: one :class:`ChainWork` per (learner, condition), in (learner, condition) order.
+
+    A chain resumes after the longest run of complete snapshots ``first_unit``, ``first_unit`` + 1, …
+    (``first_unit`` is 0 when the untrained learner is saved, else 1); later snapshots after a gap
+    are recomputed (they come out identical: every unit is seeded from its own derived seeds).
+    """
+    work = []
+    for learner in range(learners):
+        for condition in conditions:
+            last_complete = None
+            for unit in range(first_unit, units + 1):
+                if not snapshot_matches(layout, learner, condition, unit, digest):
+                    break
+                last_complete = unit
+            start = first_unit if last_complete is None else last_complete + 1
+            work.append(ChainWork(learner, condition, start, units, last_complete))
+    return work
+
+
+# --------------------------------------------------------------------------------------------
+# Running jobs in parallel
+
+
+@dataclass(frozen=True)
+class Event:
+    """A progress report from a job (picklable, sent from worker processes through a queue).
+
+    ``kind`` is one of ``"unit_start"`` (``value``: steps in the unit), ``"steps"`` (``value``:
+    steps done in the unit so far), ``"unit_done"`` (``value``: seconds), ``"chain_done"``,
+    ``"eval_done"`` (``value``: snapshots evaluated, ``text``: the task).
+    """
+
+    kind: str
+    learner: int
+    condition: str
+    unit: int = -1
+    value: float = 0.0
+    text: str = ""
+
+
+Report = Callable[[Event], None]
+ShouldStop = Callable[[], bool]
+Job = TypeVar("Job")
+Result = TypeVar("Result")
+
+_worker_queue: Any = None
+_worker_stop: Any = None
+
+
+def _worker_init(events: Any, stop: Any) -> None:
+    """Initializer of a worker process: keep the event queue and stop flag, use one thread."""
+    global _worker_queue, _worker_stop
+    _worker_queue, _worker_stop = events, stop
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def _worker_call(function: Callable[[Any, Report, ShouldStop], Any], job: Any) -> Any:
+    return function(job, _worker_queue.put, _worker_stop.is_set)
+
+
+def _drain(events: Any, on_event: Report | None, timeout: float) -> None:
+    """Pass every queued event to ``on_event``, waiting up to ``timeout`` s for the first."""
+    try:
+        event = events.get(timeout=timeout)
+    except queue_module.Empty:
+        return
+    while True:
+        if on_event is not None:
+            on_event(event)
+        try:
+            event = events.get_nowait()
+        except queue_module.Empty:
+            return
+
+
+def run_jobs(
+    function: Callable[[Job, Report, ShouldStop], Result],
+    jobs: Sequence[Job],
+    workers: int = 1,
+    on_event: Report | None = None,
+) -> list[Result]:
+    """Run ``function(job, report, should_stop)`` for every job; results in job order.
+
+    ``workers`` ≤ 1 (or a single job) runs in this process; otherwise a ``ProcessPoolExecutor``
+    with the ``spawn`` start method and ``workers`` processes, each with one torch thread.
+    ``function`` must be a module-level function and ``jobs`` picklable. Jobs are independent and
+    seeded from their own identity, so the results do not depend on ``workers``.
+
+    On the first failing job (or Ctrl-C) the stop flag is raised — running jobs finish the game unit
+    they are in and return — jobs not yet started are cancelled, and the error is re-raised.
+    """
+    if workers < 1:
+        raise ConbotsError(f"--workers {workers}: expected a whole number >= 1")
+    report: Report = on_event if on_event is not None else (lambda event: None)
+    if workers == 1 or len(jobs) <= 1:
+        return [function(job, report, lambda: False) for job in jobs]
+
+    context = multiprocessing.get_context("spawn")
+    events = context.Queue()
+    stop = context.Event()
+    results: list[Any] = [None] * len(jobs)
+    error: BaseException | None = None
+    pool = concurrent.futures.ProcessPoolExecutor(
+        max_workers=min(workers, len(jobs)), mp_context=context, initializer=_worker_init, initargs=(events, stop)
+    )
+    try:
+        futures = {pool.submit(_worker_call, function, job): index for index, job in enumerate(jobs)}
+        pending = set(futures)
+        while pending:
+            _drain(events, on_event, timeout=0.1)
+            for future in [f for f in pending if f.done()]:
+                pending.discard(future)
+                if future.cancelled():
+                    continue
+                exc = future.exception()
+                if exc is None:
+                    results[futures[future]] = future.result()
+                elif error is None:
+                    error = exc
+                    stop.set()
+                    for other in pending:
+                        other.cancel()
+        _drain(events, on_event, timeout=0.05)
+    except BaseException:
+        stop.set()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+    if error is not None:
+        if isinstance(error, concurrent.futures.process.BrokenProcessPool):
+            raise ConbotsError(f"a worker process died ({error}); finished work is kept, rerun the command to resume") from None
+        raise error
+    return results
+
+
+def versions() -> dict[str, str]:
+    """Versions of the packages a run's results depend on."""
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    found = {"python": platform.python_version()}
+    for name in ("conbots", "torch", "stable-baselines3", "gymnasium", "numpy", "safetensors"):
+        try:
+            found[name] = version(name)
+        except PackageNotFoundError:
+            found[name] = "not installed"
+    return found
+
+
+def plugin_version(plugin: str) -> str | None:
+    """The distribution and version that provide the entry-point plugin ``plugin`` (``None`` if none)."""
+    from importlib.metadata import entry_points
+
+    from conbots_cli.tasks.plugins import ENTRY_POINT_GROUP
+
+    for point in entry_points(group=ENTRY_POINT_GROUP):
+        if point.name == plugin and point.dist is not None:
+            return f"{point.dist.name} {point.dist.version}"
+    return None
+
+
+def iter_chains(learners: int, conditions: Iterable[str]) -> list[tuple[int, str]]:
+    """All (learner, condition) pairs in the run's canonical order."""
+    return [(learner, condition) for learner in range(learners) for condition in conditions]
+
+
+__all__ = [
+    "ChainWork",
+    "Event",
+    "RunLayout",
+    "chain_work",
+    "check_compatible",
+    "clear_run",
+    "config_differences",
+    "config_digest",
+    "flatten",
+    "identity",
+    "iter_chains",
+    "now_iso",
+    "plugin_version",
+    "prepare_run",
+    "read_manifest",
+    "require_manifest",
+    "run_jobs",
+    "snapshot_matches",
+    "versions",
+]

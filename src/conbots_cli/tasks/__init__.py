@@ -1,0 +1,1 @@
+"""Tasks: the plugin contract (hook specs), the task registry, and the scoring rules plugins use."""

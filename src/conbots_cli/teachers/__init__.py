@@ -1,0 +1,1 @@
+"""Teachers: policies and their files, teacher training (GAIL) and teacher quality."""

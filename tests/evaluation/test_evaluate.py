@@ -1,0 +1,329 @@
+"""Batched evaluation: exact equivalence with the gymnasium environment, common random numbers,
+the score table and paths, resume, and the command's errors."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+import torch
+
+from conbots_cli.board import physics
+from conbots_cli.tasks import plugins
+from conbots_cli.cli import main
+from conbots_cli.board.config import NoiseConfig
+from conbots_cli.board.envs import LearnerEnv, draw_episode
+from conbots_cli.evaluation.evaluate import (
+    SCORE_COLUMNS,
+    EvaluationSettings,
+    MeanPolicy,
+    episode_seed,
+    evaluate_run,
+    evaluation_set,
+    rollout_episodes,
+    sequential_paths,
+)
+from conbots_cli.learners.training import LearnerRunConfig, build_model, make_env, train_run
+from conbots_cli.runtime.runs import RunLayout
+from conbots_cli.learners.snapshots import read_card
+from conbots_cli.teachers.policies import OracleTeacher, load_archive_teacher
+from reference_data import ARCHIVES
+
+HH = ARCHIVES / "HH_teacher.zip"
+
+
+def perturbed_model(seed: int, scale: float = 0.3):
+    """An SB3 A2C model whose actor weights were moved away from the initialisation, so that its
+    mean actions are neither zero nor saturated."""
+    config = LearnerRunConfig()
+    model = build_model(config, make_env(config, "connected", OracleTeacher()), seed)
+    generator = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for parameter in model.policy.parameters():
+            parameter.add_(torch.randn(parameter.shape, generator=generator) * scale)
+    return model
+
+
+def policy_state(model) -> dict[str, np.ndarray]:
+    return {name: tensor.detach().numpy().copy() for name, tensor in model.policy.state_dict().items()}
+
+
+def tracking_state(seed: int) -> dict[str, np.ndarray]:
+    """Actor weights (SB3 names) of a policy that heads for the target it sees, plus small random
+    weights everywhere: its paths stay in the board's middle and its actions are rarely clipped."""
+    state = policy_state(perturbed_model(seed, scale=0.05))
+    first, second, out = "mlp_extractor.policy_net.0.weight", "mlp_extractor.policy_net.2.weight", "action_net.weight"
+    for axis in (0, 1):  # hidden unit `axis` ≈ tanh((target − learner) / 40) on that axis
+        state[first][axis, :] *= 0.1
+        state[first][axis, 4 + axis], state[first][axis, 2 + axis] = 1.5, -1.5
+        state[second][axis, :] *= 0.1
+        state[second][axis, axis] = 1.5
+        state[out][axis, :] *= 0.1
+        state[out][axis, axis] = 2.5
+    return state
+
+
+def test_mean_policy_is_sb3_predict_and_batch_invariant():
+    model = perturbed_model(1)
+    policy = MeanPolicy.from_state_dicts([policy_state(model)])
+    observations = np.random.default_rng(0).random((64, 6)).astype(np.float32)
+    expected, _ = model.predict(observations, deterministic=True)
+    batched = policy.act(observations)
+    assert np.abs(batched - expected).max() < 1e-5
+    assert np.abs(batched).max() <= physics.ACTION_LIMIT
+    assert (np.abs(batched) < physics.ACTION_LIMIT).any()  # not all saturated: a real check
+    rows = np.stack([policy.act(row) for row in observations])
+    assert np.array_equal(rows, batched)  # one observation alone or among 64: the same action
+
+
+def _evaluation(task: str, count: int, noise: str = "normal", level: float = 16.0):
+    settings = EvaluationSettings(task=task, plugin=task, episodes=count, noise=NoiseConfig(kind=noise, level=level))
+    return evaluation_set(plugins.get_task(task), settings, "constant")
+
+
+@pytest.mark.parametrize("connected", [True, False])
+def test_batched_rollout_equals_stepping_the_environment(connected):
+    states = [tracking_state(seed) for seed in (2, 3)]
+    evaluation = _evaluation("fc", 6)
+    teacher = OracleTeacher()
+    policy = MeanPolicy.from_state_dicts(states)
+    batched = rollout_episodes(
+        policy, teacher, evaluation.episodes, evaluation.offsets,
+        stiffness=physics.MODALITIES["LH"], connected=connected, step_scale=1.0,
+    )
+    for index, state in enumerate(states):
+        env = LearnerEnv(task="fc", modality="LH", connected=connected, noise="normal", noise_level=16.0, teacher=teacher)
+        single = MeanPolicy.from_state_dicts([state])
+        sequential = sequential_paths(env, single, evaluation.episodes, evaluation.seeds)
+        for episode in range(len(evaluation.episodes)):
+            assert batched[episode][index].shape == (250, 2)
+            np.testing.assert_array_equal(batched[episode][index], sequential[episode])
+    moving = batched[0][0]
+    assert np.ptp(moving, axis=0).min() > 1.0  # the learner really moved
+    assert ((moving > physics.AGENT_LOW) & (moving < physics.AGENT_HIGH)).mean() > 0.9  # not pinned to a wall
+    actions = np.abs(np.diff(moving, axis=0))
+    assert ((actions > 0.05) & (actions < 1.9)).mean() > 0.3  # actions in the open interval, not just ±2
+
+
+def test_batched_rollout_groups_episodes_of_different_lengths():
+    state = tracking_state(4)
+    fc = _evaluation("fc", 3)
+    letters = _evaluation("wesl", 2)
+    episodes = [fc.episodes[0][:40], letters.episodes[0], fc.episodes[1][:90], letters.episodes[1], fc.episodes[2][:40]]
+    seeds = [11, 12, 13, 14, 15]
+    offsets = [
+        draw_episode(np.random.default_rng(seed), "fc", "constant", "uniform", 4.0, target=episode)[1]
+        for episode, seed in zip(episodes, seeds)
+    ]
+    policy = MeanPolicy.from_state_dicts([state])
+    batched = rollout_episodes(
+        policy, OracleTeacher(), episodes, offsets, stiffness=physics.MODALITIES["HL"], connected=True, step_scale=0.5
+    )
+    assert [path.shape[1] for path in batched] == [40, 72, 90, 72, 40]
+    env = LearnerEnv(task="fc", modality="HL", connected=True, noise="uniform", noise_level=4.0, step_scale=0.5)
+    sequential = sequential_paths(env, policy, episodes, seeds)
+    for index in range(len(episodes)):
+        np.testing.assert_array_equal(batched[index][0], sequential[index])
+
+
+@pytest.mark.archives
+@pytest.mark.skipif(not HH.is_file(), reason="published teacher archives not present")
+def test_batched_rollout_with_the_published_teacher_equals_the_environment():
+    state = tracking_state(5)
+    evaluation = _evaluation("wesl", 4)
+    teacher = load_archive_teacher(HH)
+    policy = MeanPolicy.from_state_dicts([state])
+    batched = rollout_episodes(
+        policy, teacher, evaluation.episodes, evaluation.offsets, stiffness=physics.MODALITIES["HH"], connected=True
+    )
+    env = LearnerEnv(task="wesl", modality="HH", connected=True, noise="normal", noise_level=16.0, teacher=teacher)
+    sequential = sequential_paths(env, policy, evaluation.episodes, evaluation.seeds)
+    for episode in range(4):
+        np.testing.assert_array_equal(batched[episode][0], sequential[episode])
+
+
+def test_episode_seeds_are_fixed_per_task_and_episode():
+    assert episode_seed(0, "fc", 3) == episode_seed(0, "fc", 3)
+    seeds = {episode_seed(0, task, index) for task in ("fc", "wesl") for index in range(50)}
+    assert len(seeds) == 100
+    assert episode_seed(1, "fc", 3) != episode_seed(0, "fc", 3)
+    first, second = _evaluation("fc", 5), _evaluation("fc", 5)
+    for a, b in zip(first.offsets, second.offsets):
+        np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(first.offsets[0], first.offsets[1])
+
+
+# --------------------------------------------------------------------------------------------
+# A whole (tiny) run
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory) -> Path:
+    """2 learners × 2 conditions × 1 unit of 100 steps (+ the untrained unit 0), oracle teacher."""
+    root = tmp_path_factory.mktemp("run") / "run"
+    config = LearnerRunConfig(learners=2, units=1, steps_per_unit=100)
+    train_run(root, config)
+    return root
+
+
+@pytest.fixture()
+def run_copy(trained_run, tmp_path) -> Path:
+    destination = tmp_path / "run"
+    shutil.copytree(trained_run, destination)
+    return destination
+
+
+def test_evaluate_writes_a_tidy_table_and_paths(run_copy, capsys):
+    assert main(["evaluate", str(run_copy), "--task", "fc", "--task", "wesl", "--episodes", "4"]) == 0
+    output = capsys.readouterr().out
+    assert "mean similarity" in output and "connected" in output and "alone" in output
+    table = pq.read_table(run_copy / "scores.parquet").to_pydict()
+    assert tuple(table) == SCORE_COLUMNS
+    assert len(table["learner"]) == 2 * 2 * 2 * (4 + 4)
+    keys = set(zip(table["learner"], table["condition"], table["unit"], table["task"], table["episode"]))
+    assert len(keys) == len(table["learner"])  # one row per (learner, condition, unit, task, episode)
+    assert set(table["coupling"]) == {"teacher"} and set(table["noise"]) == {"normal"}
+    assert set(table["noise_level"]) == {16.0} and set(table["modality"]) == {"LH"}
+    assert all(0.0 <= s <= 1.0 for s in table["similarity"]) and all(d >= 0 for d in table["distance"])
+    assert set(table["steps"]) == {0, 100}
+    assert (run_copy / "scores.csv").read_text().splitlines()[0].replace('"', "").split(",") == list(SCORE_COLUMNS)
+
+    with np.load(run_copy / "paths" / "fc-teacher.npz", allow_pickle=False) as data:
+        assert data["paths"].shape == (2 * 2 * 2 * 4, 250, 2)
+        assert data["targets"].shape == (4, 250, 2)
+        fc_rows = [i for i, task in enumerate(table["task"]) if task == "fc"]
+        task = plugins.get_task("fc")
+        for row, table_row in enumerate(fc_rows[:5]):
+            assert data["learner"][row] == table["learner"][table_row]
+            assert data["episode"][row] == table["episode"][table_row]
+            rescored = task.score(data["paths"][row], data["targets"][data["episode"][row]])
+            assert rescored.similarity == pytest.approx(table["similarity"][table_row], abs=1e-12)
+
+
+def test_unit_zero_is_shared_by_both_conditions(trained_run):
+    layout = RunLayout(trained_run)
+    for learner in range(2):
+        connected = read_card(layout.snapshot_stem(learner, "connected", 0))["weights"]["sha256"]
+        alone = read_card(layout.snapshot_stem(learner, "alone", 0))["weights"]["sha256"]
+        assert connected == alone  # paired seeds: the same untrained network
+    assert read_card(layout.snapshot_stem(0, "connected", 0))["weights"]["sha256"] != read_card(
+        layout.snapshot_stem(1, "connected", 0)
+    )["weights"]["sha256"]
+
+
+def test_coupling_none_removes_only_the_force(run_copy):
+    teacher = evaluate_run(run_copy, ["fc"], episodes=3)
+    none = evaluate_run(run_copy, ["fc"], episodes=3, coupling="none")
+    assert teacher.evaluated == 8 and none.evaluated == 8
+    table = pq.read_table(run_copy / "scores.parquet").to_pydict()
+    scores: dict[tuple, float] = {}
+    for i in range(len(table["learner"])):
+        scores[table["coupling"][i], table["learner"][i], table["condition"][i], table["unit"][i], table["episode"][i]] = table["distance"][i]
+    alone = [k[1:] for k in scores if k[0] == "teacher" and k[2] == "alone"]
+    connected = [k[1:] for k in scores if k[0] == "teacher" and k[2] == "connected"]
+    # alone learners have no force either way: the same episodes and noise give the same paths
+    assert all(scores[("teacher", *k)] == scores[("none", *k)] for k in alone)
+    assert any(scores[("teacher", *k)] != scores[("none", *k)] for k in connected)
+
+
+@pytest.mark.slow
+def test_evaluation_does_not_depend_on_the_number_of_workers(run_copy, tmp_path):
+    evaluate_run(run_copy, ["fc", "wesl"], episodes=3, workers=1)
+    one = pq.read_table(run_copy / "scores.parquet").to_pydict()
+    with np.load(run_copy / "paths" / "fc-teacher.npz") as data:
+        one_paths = data["paths"].copy()
+    other = tmp_path / "other"
+    shutil.copytree(run_copy, other)
+    evaluate_run(other, ["fc", "wesl"], episodes=3, workers=2, force=True)
+    assert pq.read_table(other / "scores.parquet").to_pydict() == one
+    with np.load(other / "paths" / "fc-teacher.npz") as data:
+        np.testing.assert_array_equal(data["paths"], one_paths)
+
+
+def test_rerun_skips_finished_work_and_force_redoes_it(run_copy):
+    first = evaluate_run(run_copy, ["wesl"], episodes=2)
+    before = pq.read_table(run_copy / "scores.parquet").to_pydict()
+    again = evaluate_run(run_copy, ["wesl"], episodes=2)
+    assert (first.evaluated, first.skipped) == (8, 0)
+    assert (again.evaluated, again.skipped) == (0, 8)
+    assert pq.read_table(run_copy / "scores.parquet").to_pydict() == before
+    part = RunLayout(run_copy).part_path("wesl", "teacher", 1, "alone", 1)
+    part.unlink()
+    resumed = evaluate_run(run_copy, ["wesl"], episodes=2)
+    assert (resumed.evaluated, resumed.skipped) == (1, 7)
+    assert pq.read_table(run_copy / "scores.parquet").to_pydict() == before
+    forced = evaluate_run(run_copy, ["wesl"], episodes=2, force=True)
+    assert (forced.evaluated, forced.skipped) == (8, 0)
+    assert pq.read_table(run_copy / "scores.parquet").to_pydict() == before
+
+
+def test_eval_noise_override_is_recorded(run_copy):
+    evaluate_run(run_copy, ["fc"], episodes=2, noise="none")
+    table = pq.read_table(run_copy / "scores.parquet").to_pydict()
+    assert set(table["noise"]) == {"none"} and set(table["noise_level"]) == {0.0}
+
+
+def _error(capsys) -> str:
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err + captured.out
+    lines = [line for line in captured.err.splitlines() if line.strip()]
+    assert len(lines) == 1, captured.err
+    return lines[0]
+
+
+def test_evaluate_errors_are_one_line(run_copy, tmp_path, capsys):
+    assert main(["evaluate", str(run_copy), "--task", "nope"]) == 2
+    assert "unknown task 'nope'" in _error(capsys)
+    assert main(["evaluate", str(tmp_path / "missing"), "--task", "fc"]) == 2
+    assert "not found" in _error(capsys)
+    assert main(["evaluate", str(tmp_path), "--task", "fc"]) == 2
+    assert "no manifest.json" in _error(capsys)
+    assert main(["evaluate", str(run_copy), "--task", "fc", "--episodes", "2"]) == 0
+    capsys.readouterr()
+    assert main(["evaluate", str(run_copy), "--task", "fc", "--episodes", "3"]) == 2
+    assert "was created with different settings (field episodes: 2 vs 3); use --force" in _error(capsys)
+    assert main(["evaluate", str(run_copy), "--task", "fc", "--eval-noise", "loud"]) == 2
+    assert "--eval-noise" in _error(capsys)
+    assert main(["evaluate", str(run_copy), "--task", "fc", "--coupling", "spring"]) == 2
+    assert "--coupling 'spring'" in _error(capsys)
+    manifest = run_copy / "manifest.json"
+    manifest.write_text("{not json")
+    assert main(["evaluate", str(run_copy), "--task", "fc"]) == 2
+    assert "manifest.json: not valid JSON" in _error(capsys)
+
+
+def test_corrupt_snapshot_is_reported(run_copy, capsys):
+    weights = RunLayout(run_copy).snapshot_stem(0, "alone", 1).with_suffix(".safetensors")
+    weights = weights.with_name("unit-01.safetensors")
+    weights.write_bytes(weights.read_bytes()[:-7] + b"garbage")
+    assert main(["evaluate", str(run_copy), "--task", "fc", "--episodes", "2"]) == 0
+    output = capsys.readouterr().out
+    assert "1 snapshots are missing" in output
+    table = pq.read_table(run_copy / "scores.parquet").to_pydict()
+    assert (0, "alone", 1) not in set(zip(table["learner"], table["condition"], table["unit"]))
+
+
+@pytest.mark.archives
+@pytest.mark.skipif(not HH.is_file(), reason="published teacher archives not present")
+def test_moved_or_different_teacher_is_refused(tmp_path, capsys):
+    teacher = tmp_path / "HH_teacher.zip"
+    shutil.copy(HH, teacher)
+    run = tmp_path / "run"
+    config = LearnerRunConfig(learners=1, units=1, steps_per_unit=50, conditions=("connected",), teacher=str(teacher))
+    train_run(run, config)
+    moved = tmp_path / "moved.zip"
+    teacher.rename(moved)
+    assert main(["evaluate", str(run), "--task", "wesl", "--episodes", "2"]) == 2
+    assert "not found (recorded in the manifest; pass --teacher PATH if it moved)" in _error(capsys)
+    assert main(["evaluate", str(run), "--task", "wesl", "--episodes", "2", "--teacher", str(moved)]) == 0
+    capsys.readouterr()
+    other = ARCHIVES / "HL_teacher.zip"
+    if other.is_file():
+        assert main(["evaluate", str(run), "--task", "wesl", "--episodes", "2", "--teacher", str(other)]) == 2
+        assert "differs from the one the run was trained with" in _error(capsys)
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["teacher"]["modality"] == "HH"

@@ -1,0 +1,392 @@
+"""The robustness sweep: grid config, cells and seeds, tables and summary, resume after a kill, CLI.
+
+Everything here runs on the serial executor (in this process); the same sweeps on the local
+process pool and on Ray are in ``test_executors.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import stats as sps
+
+from conbots_cli.cli import main
+from conbots_cli.runtime.config import build_config
+from conbots_cli.errors import ConbotsError
+from conbots_cli.runtime.executors import SerialExecutor
+from conbots_cli.analysis.paper_numbers import ROBUSTNESS_SUMMARY
+from conbots_cli.experiments.robustness import (
+    Cell,
+    CellJob,
+    RobustnessConfig,
+    SweepLayout,
+    cell_seeds,
+    config_digest,
+    make_row,
+    paper_reference,
+    run_cell,
+    run_sweep,
+    setting_seed,
+    summarize,
+)
+
+TABLES = ("robustness.json", "robustness.csv", "robustness.md")
+
+
+def tiny(**changes: object) -> RobustnessConfig:
+    """A grid small enough for the default suite: 2 levels × normal × 2 conditions × 1 learner,
+    2 units of 40 steps, 3 FC and 2 WESL episodes."""
+    data: dict[str, object] = {
+        "levels": [4, 10],
+        "noise_types": ["normal"],
+        "learners": 1,
+        "report_units": [1, 2],
+        "steps_per_unit": 40,
+        "episodes": {"fc": 3, "wesl": 2},
+    }
+    data.update(changes)
+    return RobustnessConfig.model_validate(data)
+
+
+def read_tables(folder: Path) -> dict[str, bytes]:
+    return {name: (folder / name).read_bytes() for name in TABLES}
+
+
+# --------------------------------------------------------------------------------------------
+# Config
+
+
+def test_defaults_are_the_papers_grid() -> None:
+    config = RobustnessConfig()
+    assert config.levels == (4.0, 6.0, 8.0, 10.0)
+    assert config.noise_types == ("normal", "uniform")
+    assert config.conditions == ("connected", "alone")
+    assert config.learners == 10
+    assert config.report_units == (4, 5) and config.units == 5
+    assert config.tasks == ("fc", "wesl") and config.train_task == "fc"
+    assert config.coupling.modality == "LH"
+    assert config.steps_per_unit == 1500
+    cells = config.cells()
+    assert len(cells) == 4 * 2 * 2 * 10 == len(set(cells))
+
+
+def test_example_file_is_the_default_grid() -> None:
+    example = Path(__file__).resolve().parents[2] / "examples" / "robustness.toml"
+    from_file = build_config(RobustnessConfig, example).resolved()
+    assert from_file == RobustnessConfig().resolved()
+    assert from_file.episodes == {"fc": 50, "wesl": 26}
+    assert config_digest(from_file, "oracle") == config_digest(RobustnessConfig().resolved(), "oracle")
+
+
+def test_config_file_and_flags(tmp_path: Path) -> None:
+    path = tmp_path / "grid.toml"
+    path.write_text(
+        'levels = [4, 8]\nnoise_types = ["uniform"]\nreport_units = [2, 3]\nlearners = 3\n'
+        '[episodes]\nfc = 7\n[coupling]\nmodality = "hh"\n',
+        encoding="utf-8",
+    )
+    config = build_config(RobustnessConfig, path, **{"learners": 2, "conditions": "not-connected,connected", "seed": None})
+    assert config.levels == (4.0, 8.0) and config.noise_types == ("uniform",)
+    assert config.units == 3, "units default to the last reported unit"
+    assert config.learners == 2, "a flag overrides the file"
+    assert config.conditions == ("connected", "alone"), "'not-connected' is an alias of 'alone'"
+    assert config.episodes == {"fc": 7} and config.coupling.modality == "HH"
+    assert build_config(RobustnessConfig, None, levels="4, 6.5").levels == (4.0, 6.5)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"report_units": "4,9", "units": 5}, "report unit 9 is after the last trained unit 5"),
+        ({"levels": "4,4"}, "listed twice"),
+        ({"levels": "0,4"}, "expected a finite number > 0"),
+        ({"noise_types": "uniform-redraw"}, "expected normal or uniform"),
+        ({"conditions": "together"}, "conditions"),
+        ({"episodes": {"letters": 3}}, "not in tasks"),
+        ({"learners": 0}, "learners"),
+        ({"stray": 1}, "stray"),
+    ],
+)
+def test_invalid_configs_are_one_line_errors(overrides: dict[str, object], message: str) -> None:
+    with pytest.raises(ConbotsError) as info:
+        build_config(RobustnessConfig, None, **overrides)
+    assert message in str(info.value) and "\n" not in str(info.value)
+
+
+# --------------------------------------------------------------------------------------------
+# Seeds and identity
+
+
+def test_cell_seeds_depend_on_the_config_seed_and_coordinates_only() -> None:
+    small = RobustnessConfig(levels=(8.0,), noise_types=("uniform",), learners=3)
+    large = RobustnessConfig(learners=10)
+    cell = Cell("uniform", 8.0, "alone", 2)
+    assert cell_seeds(small, cell) == cell_seeds(large, cell)
+    assert cell_seeds(RobustnessConfig(seed=1), cell) != cell_seeds(large, cell)
+    # paired design inside a setting, independent learners across settings
+    twin = Cell("uniform", 8.0, "connected", 2)
+    assert cell_seeds(large, twin)["init"] == cell_seeds(large, cell)["init"]
+    assert cell_seeds(large, Cell("normal", 8.0, "alone", 2))["init"] != cell_seeds(large, cell)["init"]
+    assert cell_seeds(large, Cell("uniform", 6.0, "alone", 2))["init"] != cell_seeds(large, cell)["init"]
+    seeds = {setting_seed(0, kind, level) for kind in ("normal", "uniform") for level in (4, 6, 8, 10)}
+    assert len(seeds) == 8
+    assert setting_seed(0, "normal", 4) == setting_seed(0, "normal", 4.0)
+
+
+def test_digest_ignores_the_grids_extent_but_not_what_a_cell_computes() -> None:
+    base = config_digest(RobustnessConfig(), "oracle")
+    assert config_digest(RobustnessConfig(levels=(4.0,), learners=2, conditions=("alone",), noise_types=("normal",)), "oracle") == base
+    assert config_digest(RobustnessConfig(steps_per_unit=1000), "oracle") != base
+    assert config_digest(RobustnessConfig(report_units=(3, 5)), "oracle") != base
+    assert config_digest(RobustnessConfig(), "another-teacher") != base
+
+
+# --------------------------------------------------------------------------------------------
+# Tables
+
+
+def test_summary_reproduces_the_papers_numbers_from_its_tables() -> None:
+    reference = paper_reference()["tasks"]
+    for task, decimals in (("fc", 2), ("wesl", 3)):
+        summary = reference[task]["recomputed_summary"]
+        printed = ROBUSTNESS_SUMMARY[task]
+        assert summary["rows"] == 16 and summary["connected_better"] == 16
+        improvement = summary["improvement"]
+        # the paper prints the mean difference in percent, truncated to one decimal
+        assert math.floor(improvement["mean"] * 1000) / 10 == pytest.approx(printed["mean_improvement_pct"])
+        assert round(improvement["sd"], decimals) == pytest.approx(printed["sd"]), "population SD, as the paper"
+        assert improvement["min"] * 100 == pytest.approx(printed["min_improvement_pct"])
+    assert reference["fc"]["recomputed_summary"]["improvement"]["max"] == pytest.approx(0.39)
+    # Table 5's largest difference is 0.75 - 0.54 = 0.21; the text prints 20.1 %
+    assert reference["wesl"]["recomputed_summary"]["improvement"]["max"] == pytest.approx(0.21)
+    assert reference["wesl"]["recomputed_summary"]["max_at"] == {"noise_level": 6.0, "noise_type": "normal", "unit": 5}
+
+
+def test_row_by_hand() -> None:
+    alone = [(0.2, 10.0), (0.4, 8.0), (0.3, 9.0)]
+    connected = [(0.5, 5.0), (0.7, 3.0)]
+    row = make_row("fc", 6.0, "uniform", 4, alone, connected)
+    assert (row.n_alone, row.n_connected) == (3, 2)
+    assert row.mean_alone == pytest.approx(0.3) and row.mean_connected == pytest.approx(0.6)
+    assert row.improvement == pytest.approx(0.3)
+    assert row.relative_improvement_pct == pytest.approx(100.0)
+    assert row.distance_alone == pytest.approx(9.0) and row.distance_connected == pytest.approx(4.0)
+    assert row.sd_alone == pytest.approx(0.1)
+    welch = sps.ttest_ind([0.5, 0.7], [0.2, 0.4, 0.3], equal_var=False)
+    assert row.p_value == pytest.approx(welch.pvalue)
+    # one learner per condition: no test; a not connected mean below 0.01: no ratio
+    single = make_row("fc", 6.0, "uniform", 4, [(0.005, 30.0)], [(0.2, 10.0)])
+    assert math.isnan(single.p_value) and math.isnan(single.relative_improvement_pct)
+    assert single.improvement == pytest.approx(0.195)
+    only_one_condition = make_row("fc", 6.0, "uniform", 4, [], [(0.2, 10.0)])
+    assert math.isnan(only_one_condition.improvement)
+    assert summarize([only_one_condition])["rows"] == 0
+
+
+# --------------------------------------------------------------------------------------------
+# Cells run the stages of train-learner and evaluate
+
+
+def test_a_cell_is_learner_i_of_train_learner_then_evaluate(tmp_path: Path) -> None:
+    """A cell gives bit for bit what ``train-learner`` + ``evaluate`` give for the same seeds."""
+    import pyarrow.parquet as pq
+
+    from conbots_cli.evaluation.evaluate import evaluate_run
+    from conbots_cli.learners.training import train_run
+
+    config = tiny(levels=[6], tasks=["fc"], episodes={"fc": 3}, steps_per_unit=30)
+    cell = Cell("normal", 6.0, "connected", 1)
+    data = run_cell(CellJob(config.to_data(), "oracle", "oracle", "d" * 64, cell))
+    assert data["trained_steps"] == 2 * 30
+    learner_config = config.learner_config(cell)
+    assert learner_config.seed == setting_seed(config.seed, "normal", 6.0) == data["seeds"]["setting"]
+    run = tmp_path / "run"
+    train_run(run, learner_config)
+    evaluate_run(run, ["fc"], episodes=3, noise="normal", noise_level=6.0, seed=config.eval_seed)
+    scores = pq.read_table(run / "scores.parquet").to_pylist()
+    for unit in (1, 2):
+        rows = sorted((r for r in scores if r["learner"] == 1 and r["unit"] == unit), key=lambda r: r["episode"])
+        assert [r["similarity"] for r in rows] == data["scores"]["fc"][str(unit)]["similarity"]
+        assert [r["distance"] for r in rows] == data["scores"]["fc"][str(unit)]["distance"]
+
+
+def test_cell_refuses_a_teacher_that_differs_on_the_worker() -> None:
+    config = tiny()
+    with pytest.raises(ConbotsError, match="checksum"):
+        run_cell(CellJob(config.to_data(), "oracle", "0123456789abcdef", "d" * 64, Cell("normal", 4.0, "alone", 0)))
+
+
+# --------------------------------------------------------------------------------------------
+# Sweeps: outputs, resume, idempotence
+
+
+class Killed(Exception):
+    """Stands for the driver being killed after some cells."""
+
+
+def test_killed_sweep_resumes_to_the_same_tables(tmp_path: Path) -> None:
+    config = tiny()
+    clean = run_sweep(tmp_path / "clean", config, SerialExecutor())
+    assert clean.cells_total == 4 and clean.cells_run == 4
+    for path in clean.outputs:
+        assert path.is_file() and path.stat().st_size > 0
+
+    done: list[Cell] = []
+
+    def kill_after_two(cell: Cell, data: object) -> None:
+        done.append(cell)
+        if len(done) == 2:
+            raise Killed
+
+    with pytest.raises(Killed):
+        run_sweep(tmp_path / "killed", config, SerialExecutor(), on_cell=kill_after_two)
+    layout = SweepLayout(tmp_path / "killed")
+    assert len(list(layout.cells_dir.glob("*.json"))) == 2
+    assert not layout.output("json").exists(), "no tables from an unfinished grid"
+    resumed = run_sweep(tmp_path / "killed", config, SerialExecutor())
+    assert (resumed.cells_skipped, resumed.cells_run) == (2, 2)
+    assert read_tables(tmp_path / "killed") == read_tables(tmp_path / "clean")
+
+    again = run_sweep(tmp_path / "killed", config, SerialExecutor())
+    assert again.cells_run == 0, "finished cells are skipped"
+    assert read_tables(tmp_path / "killed") == read_tables(tmp_path / "clean")
+    manifest = json.loads(layout.manifest.read_text(encoding="utf-8"))
+    assert [e["cells_run"] for e in manifest["executions"]] == [2, 2, 0]
+
+    # a damaged cell file is recomputed, and only that one
+    victim = sorted(layout.cells_dir.glob("*.json"))[0]
+    victim.write_text(victim.read_text(encoding="utf-8")[:50], encoding="utf-8")
+    repaired = run_sweep(tmp_path / "killed", config, SerialExecutor())
+    assert repaired.cells_run == 1
+    assert read_tables(tmp_path / "killed") == read_tables(tmp_path / "clean")
+
+    # growing the grid keeps the finished cells (their seeds do not depend on the grid's extent)
+    grown = run_sweep(tmp_path / "killed", tiny(levels=[4, 6, 10]), SerialExecutor())
+    assert (grown.cells_skipped, grown.cells_run) == (4, 2)
+    tables = json.loads((tmp_path / "killed" / "robustness.json").read_text(encoding="utf-8"))
+    clean_tables = json.loads((tmp_path / "clean" / "robustness.json").read_text(encoding="utf-8"))
+    kept = [row for row in tables["rows"] if row["noise_level"] != 6.0]
+    assert kept == clean_tables["rows"]
+
+
+def test_outputs_have_the_papers_table_form(tmp_path: Path) -> None:
+    config = tiny(noise_types=["normal", "uniform"], learners=2)
+    summary = run_sweep(tmp_path / "out", config, SerialExecutor())
+    tables = json.loads((tmp_path / "out" / "robustness.json").read_text(encoding="utf-8"))
+    rows = tables["rows"]
+    assert len(rows) == 2 * 2 * 2 * 2  # tasks × levels × types × units
+    assert [(r["task"], r["noise_level"], r["noise_type"], r["unit"]) for r in rows[:4]] == [
+        ("fc", 4.0, "normal", 1), ("fc", 4.0, "normal", 2), ("fc", 4.0, "uniform", 1), ("fc", 4.0, "uniform", 2),
+    ]
+    assert all(r["n_alone"] == 2 and r["n_connected"] == 2 for r in rows)
+    # rows from the cell files by hand
+    layout = SweepLayout(tmp_path / "out")
+    digest = json.loads(layout.manifest.read_text(encoding="utf-8"))["digest"]
+    for row in rows[:3]:
+        values = {}
+        for condition in ("alone", "connected"):
+            per_learner = []
+            for learner in range(2):
+                cell = Cell(row["noise_type"], row["noise_level"], condition, learner)
+                data = json.loads(layout.cell_path(cell, digest).read_text(encoding="utf-8"))
+                per_learner.append(np.mean(data["scores"][row["task"]][str(row["unit"])]["similarity"]))
+            values[condition] = float(np.mean(per_learner))
+        assert row["mean_alone"] == pytest.approx(values["alone"], abs=1e-15)
+        assert row["improvement"] == pytest.approx(values["connected"] - values["alone"], abs=1e-15)
+    fc_rows = [row for row in rows if row["task"] == "fc"]
+    improvements = [row["improvement"] for row in fc_rows]
+    assert summary.summary["fc"]["improvement"]["mean"] == pytest.approx(np.mean(improvements))
+    assert summary.summary["fc"]["improvement"]["sd"] == pytest.approx(np.std(improvements))
+    csv_lines = (tmp_path / "out" / "robustness.csv").read_text(encoding="utf-8").splitlines()
+    assert csv_lines[0].startswith("task,noise_level,noise_type,unit,n_alone,n_connected,mean_alone,mean_connected")
+    assert len(csv_lines) == 1 + len(rows)
+    markdown = (tmp_path / "out" / "robustness.md").read_text(encoding="utf-8")
+    assert "| noise level | noise type | game unit | not connected | connected |" in markdown
+    assert "FC (the paper's Table 4)" in markdown and "WESL (the paper's Table 5)" in markdown
+    assert "paper, as printed" in markdown and "![improvement heat map](robustness.png)" in markdown
+    assert (tmp_path / "out" / "robustness.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+    # the tidy per-episode table: the schema of conbots evaluate plus the setting
+    import pyarrow.parquet as pq
+
+    from conbots_cli.evaluation.evaluate import SCORE_COLUMNS
+
+    scores = pq.read_table(tmp_path / "out" / "scores.parquet")
+    assert tuple(scores.column_names) == SCORE_COLUMNS
+    assert scores.num_rows == len(config.cells()) * 2 * (3 + 2)  # cells × units × (FC + WESL episodes)
+    table = scores.to_pylist()
+    first = rows[0]
+    per_learner = {}
+    for entry in table:
+        if (entry["task"], entry["noise_level"], entry["noise"], entry["unit"], entry["condition"]) == (
+            first["task"], first["noise_level"], first["noise_type"], first["unit"], "alone"
+        ):
+            per_learner.setdefault(entry["learner"], []).append(entry["similarity"])
+    assert sorted(per_learner) == [0, 1]
+    assert float(np.mean([np.mean(v) for v in per_learner.values()])) == pytest.approx(first["mean_alone"], abs=1e-15)
+    assert {entry["steps"] for entry in table if entry["unit"] == 2} == {80}
+
+
+def test_conbots_report_reads_the_sweep(tmp_path: Path) -> None:
+    """The sweep's scores table is the input of the report's robustness section."""
+    from conbots_cli.reporting.report import robustness_section
+
+    config = tiny(learners=2)
+    run_sweep(tmp_path / "out", config, SerialExecutor())
+    blocks, data = robustness_section(tmp_path / "out")
+    assert len(data["rows"]) == 2 * 2 * 2  # tasks × levels × units
+    tables = json.loads((tmp_path / "out" / "robustness.json").read_text(encoding="utf-8"))
+    for row in data["rows"]:
+        mine = next(
+            r for r in tables["rows"]
+            if (r["task"], r["noise_level"], r["noise_type"], r["unit"]) == (row["task"], row["noise_level"], row["noise"], row["unit"])
+        )
+        assert (row["n_connected"], row["n_alone"]) == (mine["n_connected"], mine["n_alone"]) == (2, 2)
+        # with two learners the median of the per-learner scores is their mean
+        assert row["median_alone"] == pytest.approx(mine["mean_alone"], abs=1e-12)
+        assert row["median_connected"] == pytest.approx(mine["mean_connected"], abs=1e-12)
+
+
+def test_another_config_in_the_same_folder_is_refused(tmp_path: Path) -> None:
+    run_sweep(tmp_path / "out", tiny(), SerialExecutor())
+    with pytest.raises(ConbotsError, match="steps_per_unit: 40 vs 50"):
+        run_sweep(tmp_path / "out", tiny(steps_per_unit=50), SerialExecutor())
+    fresh = run_sweep(tmp_path / "out", tiny(steps_per_unit=50), SerialExecutor(), force=True)
+    assert fresh.cells_run == 4
+    assert len(list((tmp_path / "out" / "cells").glob("*.json"))) == 4
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "notes.txt").write_text("mine", encoding="utf-8")
+    with pytest.raises(ConbotsError, match="not empty"):
+        run_sweep(tmp_path / "other", tiny(), SerialExecutor())
+
+
+def test_unknown_task_fails_before_any_cell_runs(tmp_path: Path) -> None:
+    with pytest.raises(ConbotsError, match="nosuchtask"):
+        run_sweep(tmp_path / "out", tiny(tasks=["nosuchtask"], episodes={}), SerialExecutor())
+    assert not (tmp_path / "out" / "cells").exists()
+
+
+# --------------------------------------------------------------------------------------------
+# CLI
+
+
+def test_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    args = [
+        "robustness", "--out", str(tmp_path / "out"), "--levels", "4", "--noise-types", "uniform",
+        "--learners", "1", "--report-units", "1", "--steps-per-unit", "30", "--tasks", "fc",
+        "--episodes", "fc=2", "--executor", "serial",
+    ]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "improvement of connected over not connected" in out and "2 cells (0 already there" in out
+    assert (tmp_path / "out" / "robustness.md").is_file()
+    assert main(args) == 0
+    assert "2 cells (2 already there)" in capsys.readouterr().out
+    assert main([*args[:-2], "--executor", "threads"]) == 2
+    assert "--executor 'threads'" in capsys.readouterr().err
+    assert main([*args, "--episodes", "fc"]) == 2
+    assert main([*args[:-2], "--executor", "local", "--address", "auto"]) == 2

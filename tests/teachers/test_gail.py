@@ -1,0 +1,332 @@
+"""GAIL teacher training: discriminator, reward sign, relabelling, snapshots, exact resume, CLI errors."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch as th
+from safetensors.numpy import load_file
+
+from conbots_cli.board import physics
+from conbots_cli.cli import main
+from conbots_cli.errors import ConbotsError
+from conbots_cli.data.expert import ExpertDataset, save_expert_dataset
+from conbots_cli.teachers.gail import (
+    Discriminator,
+    GailTrainer,
+    TeacherTrainingConfig,
+    _tensor,
+    bernoulli_entropy,
+    discriminator_features,
+    discriminator_loss,
+    expert_target_paths,
+    fit_normaliser,
+    iteration_seeds,
+    policy_teacher,
+    torch_threads,
+    train_teacher,
+)
+from conbots_cli.teachers.quality import fc_evaluation_targets, rollout_teacher, tracking_quality
+from conbots_cli.teachers.policies import OracleTeacher, load_teacher, resolve_teacher
+
+TINY = {
+    "timesteps": 3 * 2 * 64,
+    "snapshots": 3,
+    "eval_episodes": 1,
+    "env": {"coupling": {"modality": "HH"}},
+    "gail": {"n_steps": 64, "g_step": 2, "vf_batch_size": 32},
+}
+
+
+def oracle_expert(trajectories: int = 6, length: int = 60, modality: str = "HH") -> ExpertDataset:
+    """Demonstrations of the oracle teacher on the first ``length`` rows of FC episodes."""
+    targets = [episode[:length] for episode in fc_evaluation_targets(trajectories, seed=3)]
+    env = TeacherTrainingConfig.model_validate({"env": {"coupling": {"modality": modality}}}).env
+    rollouts = rollout_teacher(OracleTeacher(), targets, list(range(100, 100 + trajectories)), env)
+    starts = np.concatenate([np.arange(length) == 0 for _ in rollouts])
+    return ExpertDataset(
+        observations=np.concatenate([r.observations for r in rollouts]),
+        actions=np.concatenate([r.actions for r in rollouts]),
+        episode_starts=starts,
+        modality=modality,
+        source="oracle (test)",
+        synthetic=True,
+    )
+
+
+@pytest.fixture(scope="module")
+def expert() -> ExpertDataset:
+    return oracle_expert()
+
+
+# -- discriminator ---------------------------------------------------------------------------
+
+
+def test_discriminator_separates_obviously_different_data() -> None:
+    rng = np.random.default_rng(0)
+    observations = rng.uniform(0.3, 0.7, size=(256, 6))
+    expert_actions = rng.normal(1.0, 0.2, size=(256, 2))
+    generator_actions = rng.normal(-1.0, 0.2, size=(256, 2))
+    mean, std = fit_normaliser(observations, expert_actions)
+    th.manual_seed(0)
+    discriminator = Discriminator(mean, std)
+    optimizer = th.optim.Adam(discriminator.parameters(), lr=1e-2)
+    obs, e_act, g_act = _tensor(observations), _tensor(expert_actions), _tensor(generator_actions)
+    with torch_threads(1):
+        for _ in range(60):
+            loss, stats = discriminator_loss(discriminator, obs, e_act, obs, g_act, 0.001)
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+    _, stats = discriminator_loss(discriminator, obs, e_act, obs, g_act, 0.001)
+    assert stats["d_expert_accuracy"] > 0.97
+    assert stats["d_generator_accuracy"] > 0.97
+    # The reward sign: expert-like transitions earn more, and reward = -log(1 - D).
+    expert_reward = discriminator.reward(observations, expert_actions)
+    generator_reward = discriminator.reward(observations, generator_actions)
+    assert expert_reward.mean() > generator_reward.mean() + 1.0
+    assert (expert_reward >= 0).all() and (generator_reward >= 0).all()
+    # Where D is not within float32 rounding of 1, the reward is -log(1 - D) exactly.
+    probability = discriminator.probability(observations, generator_actions)
+    np.testing.assert_allclose(generator_reward, -np.log(1.0 - probability), rtol=1e-4, atol=1e-6)
+
+
+def test_bernoulli_entropy_and_loss_values() -> None:
+    logits = th.tensor([0.0, 2.0, -3.0])
+    p = th.sigmoid(logits)
+    expected = -(p * th.log(p) + (1 - p) * th.log(1 - p))
+    th.testing.assert_close(bernoulli_entropy(logits), expected)
+    # A constant-output discriminator (logit 0): BCE = 2 log 2, entropy log 2.
+    discriminator = Discriminator(np.zeros(8), np.ones(8), hidden=(4,))
+    with th.no_grad():
+        for parameter in discriminator.parameters():
+            parameter.zero_()
+    zeros6, zeros2 = th.zeros(5, 6), th.zeros(5, 2)
+    loss, stats = discriminator_loss(discriminator, zeros6, zeros2, zeros6, zeros2, 0.5)
+    assert float(loss.detach()) == pytest.approx(2 * np.log(2) - 0.5 * np.log(2), rel=1e-6)
+    assert stats["d_entropy"] == pytest.approx(np.log(2), rel=1e-6)
+
+
+def test_discriminator_features() -> None:
+    # Teacher at (30, 30), learner at (33, 30), target at (30, 36); action (1, -1).
+    observations = th.tensor([[30.0, 30.0, 33.0, 30.0, 30.0, 36.0]]) / 60.0
+    actions = th.tensor([[1.0, -1.0]])
+    relative = discriminator_features(observations, actions, "relative")
+    th.testing.assert_close(relative, th.tensor([[0.0, 6.0, 3.0, 0.0, 1.0, -1.0]]))
+    raw = discriminator_features(observations, actions, "observation")
+    th.testing.assert_close(raw, th.cat([observations, actions], dim=-1))
+    both = discriminator_features(observations, actions, "both")
+    th.testing.assert_close(both, th.cat([observations, relative], dim=-1))
+    mean, std = fit_normaliser(observations.numpy().repeat(3, 0), actions.numpy().repeat(3, 0), "relative")
+    assert mean.shape == (6,) and (std == 1e-3).all()  # constant columns: the floor
+
+
+def test_expert_target_paths_are_the_observed_targets(expert: ExpertDataset) -> None:
+    paths = expert_target_paths(expert)
+    assert len(paths) == expert.n_trajectories
+    first_obs, _ = expert.trajectories()[0]
+    np.testing.assert_allclose(paths[0], np.round(first_obs[:, 4:6] * 60, 2), atol=1e-6)
+
+
+# -- trainer ---------------------------------------------------------------------------------
+
+
+def test_relabelled_rewards_are_the_discriminators(expert: ExpertDataset) -> None:
+    config = TeacherTrainingConfig.model_validate(TINY)
+    trainer = GailTrainer(config, expert)
+    model = trainer.model
+    trainer.vec_env.seed(1)
+    model._last_obs = trainer.vec_env.reset()
+    model.collect_rollouts(trainer.vec_env, trainer.callback, model.rollout_buffer, n_rollout_steps=64)
+    buffer = model.rollout_buffer
+    bootstrap = buffer.rewards.copy()
+    # 64 steps over 60-step episodes: the zeroed env reward leaves only SB3's time-limit
+    # bootstrap gamma * V(s_60) at the truncated step.
+    assert np.flatnonzero(bootstrap.reshape(-1)).tolist() == [59]
+    rewards = trainer._relabel()
+    observations = buffer.observations.reshape(-1, 6)
+    actions = physics.clip_actions(buffer.actions.reshape(-1, 2))
+    np.testing.assert_allclose(buffer.rewards.reshape(-1), trainer.discriminator.reward(observations, actions) + bootstrap.reshape(-1), rtol=1e-6)
+    np.testing.assert_allclose(rewards, trainer.discriminator.reward(observations, actions))
+    # Advantages were recomputed from the new rewards: returns = advantages + values.
+    np.testing.assert_allclose(buffer.returns, buffer.advantages + buffer.values, rtol=1e-6)
+    assert np.abs(buffer.advantages).sum() > 0
+
+
+def test_policy_maps_onto_the_mlp_teacher(expert: ExpertDataset) -> None:
+    trainer = GailTrainer(TeacherTrainingConfig.model_validate(TINY), expert)
+    teacher = policy_teacher(trainer.model.policy)
+    observations = np.random.default_rng(0).uniform(0, 1, size=(16, 6)).astype(np.float32)
+    with th.no_grad():
+        mean = trainer.model.policy.get_distribution(th.as_tensor(observations)).distribution.mean.numpy()
+    np.testing.assert_allclose(teacher.mean(observations), mean, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(teacher.logstd[0], trainer.model.policy.log_std.detach().numpy())
+    actions, _ = trainer.model.predict(observations, deterministic=True)
+    np.testing.assert_allclose(teacher.act(observations), np.clip(actions, -2, 2), rtol=1e-5, atol=1e-6)
+
+
+def test_torch_threads_is_restored() -> None:
+    before = th.get_num_threads()
+    with torch_threads(1):
+        assert th.get_num_threads() == 1
+    assert th.get_num_threads() == before
+
+
+def test_behaviour_cloning_fits_the_expert_mean(expert: ExpertDataset) -> None:
+    config = TeacherTrainingConfig.model_validate({**TINY, "gail": {**TINY["gail"], "bc_epochs": 30}})
+    trainer = GailTrainer(config, expert)
+    log_std = trainer.model.policy.log_std.detach().clone()
+    before = np.mean((trainer.teacher().mean(trainer.expert_observations) - trainer.expert_actions) ** 2)
+    stats = trainer.pretrain()
+    after = np.mean((trainer.teacher().mean(trainer.expert_observations) - trainer.expert_actions) ** 2)
+    assert stats["bc_loss_last"] < stats["bc_loss_first"]
+    assert after < 0.9 * before
+    th.testing.assert_close(trainer.model.policy.log_std.detach(), log_std)  # only the mean moves
+    off = GailTrainer(TeacherTrainingConfig.model_validate({**TINY, "gail": {**TINY["gail"], "bc_epochs": 0}}), expert)
+    assert off.pretrain() == {}
+
+
+def test_iteration_seeds_differ_and_repeat() -> None:
+    assert iteration_seeds(0, 1) == iteration_seeds(0, 1)
+    assert iteration_seeds(0, 1) != iteration_seeds(0, 2)
+    assert iteration_seeds(0, 1) != iteration_seeds(1, 1)
+
+
+def test_snapshot_schedule() -> None:
+    config = TeacherTrainingConfig.model_validate({"timesteps": 3072 * 25})
+    assert config.iterations == 25
+    assert config.snapshot_iterations() == [3, 5, 8, 10, 13, 15, 18, 20, 23, 25]
+    few = TeacherTrainingConfig.model_validate({"timesteps": 3072 * 3})
+    assert few.snapshot_iterations() == [1, 2, 3]
+
+
+def _metric_fn(config: TeacherTrainingConfig):
+    return lambda teacher: tracking_quality(teacher, config.eval_episodes, config.env)
+
+
+def test_small_run_writes_snapshots_metrics_and_a_loadable_teacher(tmp_path: Path, expert: ExpertDataset) -> None:
+    config = TeacherTrainingConfig.model_validate(TINY)
+    result = train_teacher(config, expert, tmp_path / "run", data_checksum="abc", metric_fn=_metric_fn(config))
+    out = tmp_path / "run"
+    lines = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
+    assert [line["iteration"] for line in lines] == [1, 2, 3]
+    assert "bc_loss_last" in lines[0] and "bc_loss_last" not in lines[1]  # the warm start, once
+    for key in ("d_expert_accuracy", "d_generator_accuracy", "gail_reward_mean", "tracking_similarity", "kl"):
+        assert all(np.isfinite(line[key]) for line in lines), key
+    assert [p.name for p in result.snapshot_dirs] == ["01", "02", "03"]
+    teacher = load_teacher(out / "teacher")
+    card = teacher.card
+    assert card["modality"] == "HH" and card["stiffness"] == [1.8, 1.8]
+    assert card["data_checksum"] == "abc" and card["source"] == "gail"
+    assert card["snapshot"] == {"index": 3, "of": 3, "iteration": 3, "timesteps": 384}
+    assert card["hyperparameters"]["gail"]["g_step"] == 2
+    assert "tracking_similarity" in card["metrics"]
+    resolved = resolve_teacher(str(out / "teacher"))
+    obs = np.full((1, 6), 0.5)
+    np.testing.assert_allclose(resolved.act(obs), teacher.act(obs))
+    snapshot = load_teacher(result.snapshot_dirs[0])
+    assert snapshot.card["snapshot"]["index"] == 1
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["snapshot_iterations"] == [1, 2, 3] and manifest["data_checksum"] == "abc"
+    # The folder now holds a run: a new run needs --resume or --force.
+    with pytest.raises(ConbotsError, match="--resume"):
+        train_teacher(config, expert, out, data_checksum="abc")
+    other = TeacherTrainingConfig.model_validate({**TINY, "seed": 5})
+    with pytest.raises(ConbotsError, match="config.seed"):
+        train_teacher(other, expert, out, data_checksum="abc", resume=True)
+
+
+def test_resume_gives_the_uninterrupted_result(tmp_path: Path, expert: ExpertDataset) -> None:
+    config = TeacherTrainingConfig.model_validate(TINY)
+    full = train_teacher(config, expert, tmp_path / "full", data_checksum="x", metric_fn=_metric_fn(config))
+
+    class Stop(Exception):
+        pass
+
+    def stop_after_two(metrics: dict) -> None:
+        if metrics["iteration"] == 2:
+            raise Stop
+
+    with pytest.raises(Stop):
+        train_teacher(config, expert, tmp_path / "cut", data_checksum="x", metric_fn=_metric_fn(config), on_iteration=stop_after_two)
+    assert not (tmp_path / "cut" / "teacher").exists()
+    resumed = train_teacher(config, expert, tmp_path / "cut", data_checksum="x", metric_fn=_metric_fn(config), resume=True)
+    assert resumed.resumed_from == 2
+
+    def strip(lines: list[dict]) -> list[dict]:
+        return [{k: v for k, v in line.items() if k != "seconds"} for line in lines]
+
+    assert strip(resumed.metrics) == strip(full.metrics)
+    for name in ("teacher/teacher.safetensors", "snapshots/03/training-state.safetensors"):
+        a, b = load_file(str(tmp_path / "full" / name)), load_file(str(tmp_path / "cut" / name))
+        assert a.keys() == b.keys()
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key], err_msg=f"{name}: {key}")
+    # Resuming a finished run changes nothing.
+    again = train_teacher(config, expert, tmp_path / "cut", data_checksum="x", resume=True)
+    assert again.resumed_from == 3 and strip(again.metrics) == strip(full.metrics)
+
+
+# -- CLI -------------------------------------------------------------------------------------
+
+
+def _one_line_error(capsys: pytest.CaptureFixture[str], argv: list[str]) -> str:
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err and "\n" not in err and "Traceback" not in err, err
+    return err
+
+
+def test_cli_rejects_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str], expert: ExpertDataset) -> None:
+    missing = _one_line_error(capsys, ["train-teacher", "--expert", str(tmp_path / "nope.npz"), "--out", str(tmp_path / "o")])
+    assert "nope.npz" in missing and "not found" in missing
+    data = tmp_path / "expert_HH.npz"
+    save_expert_dataset(expert, data)
+    unknown = _one_line_error(capsys, ["train-teacher", "--expert", str(data), "--modality", "XY", "--out", str(tmp_path / "o")])
+    assert "XY" in unknown
+    mismatch = _one_line_error(capsys, ["train-teacher", "--expert", str(data), "--modality", "LH", "--out", str(tmp_path / "o")])
+    assert "HH" in mismatch and "LH" in mismatch
+    neither = _one_line_error(capsys, ["train-teacher", "--out", str(tmp_path / "o")])
+    assert "--expert" in neither
+    card_missing = _one_line_error(capsys, ["teacher-card", str(tmp_path / "no-teacher")])
+    assert "no-teacher" in card_missing
+
+
+def test_cli_trains_and_resumes(tmp_path: Path, capsys: pytest.CaptureFixture[str], expert: ExpertDataset) -> None:
+    data = tmp_path / "expert_HH.npz"
+    save_expert_dataset(expert, data)
+    config = tmp_path / "tiny.json"
+    config.write_text(json.dumps({k: v for k, v in TINY.items() if k != "env"}))
+    out = tmp_path / "run"
+    argv = ["train-teacher", "--expert", str(data), "--out", str(out), "--config", str(config), "--snapshots", "2"]
+    assert main(argv) == 0
+    assert load_teacher(out / "teacher").card["snapshot"]["of"] == 2
+    capsys.readouterr()
+    assert "--resume" in _one_line_error(capsys, argv)
+    assert main([*argv, "--resume"]) == 0
+    assert "resumed after iteration 3" in capsys.readouterr().out
+
+
+def test_cli_trains_from_a_recording(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from conbots_cli.data.simulate import write_simulated_recording
+
+    recording = tmp_path / "recording.csv"
+    write_simulated_recording(recording, pairs=1, trials_per_modality=2, seed=0)
+    config = tmp_path / "tiny.json"
+    config.write_text(json.dumps({k: v for k, v in TINY.items() if k != "env"}))
+    out = tmp_path / "run"
+    base = ["train-teacher", "--recordings", str(recording), "--out", str(out), "--config", str(config)]
+    several = _one_line_error(capsys, base)
+    assert "--modality" in several  # the recording holds all four modalities
+    assert main([*base, "--modality", "lh"]) == 0
+    assert (out / "expert" / "expert_LH.npz").is_file()
+    teacher = load_teacher(out / "teacher")
+    assert teacher.card["modality"] == "LH" and teacher.card["stiffness"] == [0.6, 1.8]
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["data_source"] == "simulated"
+    # Resuming re-uses the import (same checksum), so the finished run is recognised.
+    assert main([*base, "--modality", "LH", "--resume"]) == 0
+    assert "resumed after iteration 3" in capsys.readouterr().out
