@@ -11,6 +11,11 @@ from conbots_cli.runtime.config import StrictModel
 
 NoiseName = Literal["normal", "uniform", "uniform-redraw", "none"]
 
+ConditionName = Literal["connected", "alone"]
+"""A learner's training condition: coupled to the teacher by the spring, or alone (no forces)."""
+CONDITIONS: tuple[ConditionName, ConditionName] = ("connected", "alone")
+"""Both conditions, in the order every table and figure shows them."""
+
 
 def _check_modality(value: str) -> str:
     name = value.upper()

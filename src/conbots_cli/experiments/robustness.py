@@ -80,7 +80,8 @@ from conbots_cli.runtime.config import StrictModel
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.executors import Executor
 from conbots_cli.runtime.io import atomic_path, write_json_atomic, write_text_atomic
-from conbots_cli.learners.training import A2CConfig, ConditionName
+from conbots_cli.board.config import CONDITIONS, ConditionName
+from conbots_cli.learners.training import A2CConfig
 
 FORMAT = "conbots-robustness"
 CELL_FORMAT = "conbots-robustness-cell"
@@ -129,7 +130,7 @@ class RobustnessConfig(StrictModel):
 
     levels: tuple[float, ...] = Field((4.0, 6.0, 8.0, 10.0), description="noise levels: normal σ / uniform radius")
     noise_types: tuple[str, ...] = Field(("normal", "uniform"), description="normal and/or uniform")
-    conditions: tuple[ConditionName, ...] = ("connected", "alone")
+    conditions: tuple[ConditionName, ...] = CONDITIONS
     learners: int = Field(10, ge=1, le=10_000, description="learners (seeds) per condition and setting")
     units: int = Field(5, ge=1, le=1000, description="game units trained (default: the last reported unit)")
     report_units: tuple[int, ...] = Field((4, 5), description="game units reported in the tables")

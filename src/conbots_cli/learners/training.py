@@ -47,7 +47,7 @@ from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from pydantic import Field, field_validator, model_validator
@@ -55,12 +55,10 @@ from pydantic import Field, field_validator, model_validator
 from conbots_cli.tasks import plugins
 from conbots_cli.runtime import runs
 from conbots_cli.learners import snapshots
-from conbots_cli.board.config import EnvConfig
+from conbots_cli.board.config import CONDITIONS, ConditionName, EnvConfig
 from conbots_cli.runtime.config import StrictModel
 from conbots_cli.errors import ConbotsError
 
-ConditionName = Literal["connected", "alone"]
-CONDITIONS: tuple[str, ...] = ("connected", "alone")
 CONDITION_CODES: dict[str, int] = {"connected": 1, "alone": 2}
 SEED_PURPOSES: dict[str, int] = {"init": 0, "torch": 1, "env": 2}
 PROGRESS_EVERY = 250

@@ -30,8 +30,8 @@ from matplotlib.patches import Patch  # noqa: E402
 from numpy.typing import ArrayLike, NDArray  # noqa: E402
 
 from conbots_cli.runtime.io import atomic_path  # noqa: E402
+from conbots_cli.board.config import CONDITIONS
 
-CONDITIONS: tuple[str, str] = ("connected", "alone")
 """Condition keys, in drawing order."""
 
 CONDITION_COLORS: dict[str, str] = {"connected": "#2ca25f", "alone": "#e7298a"}

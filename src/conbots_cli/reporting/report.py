@@ -50,10 +50,10 @@ from conbots_cli.tasks import plugins
 from conbots_cli.analysis import stats
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.io import write_json_atomic, write_text_atomic
+from conbots_cli.board.config import CONDITIONS
 
 REPORT_DIR = "report"
 FIGURES_DIR = "figures"
-CONDITIONS: tuple[str, str] = ("connected", "alone")
 CONDITION_NAMES = {"connected": "connected", "alone": "not connected"}
 ALPHA = 0.05
 DEFAULT_LETTER_COUNT = 6
