@@ -18,8 +18,9 @@ from gymnasium.utils.env_checker import check_env
 import conbots_cli
 from conbots_cli.board import envs
 from conbots_cli.board import physics
-from conbots_cli.tasks import plugins
-from conbots_cli.tasks.plugins import TaskInfo, TaskRegistry, hookimpl
+from conbots_cli.runtime.plugins import PROJECT_NAME
+from conbots_cli.tasks import registry as task_registry
+from conbots_cli.tasks import PluginError, TaskHookSpecs, TaskInfo, TaskRegistry, hookimpl
 
 TASK = "testfc"
 
@@ -46,10 +47,10 @@ class _TestFcPlugin:
 
 @pytest.fixture(autouse=True)
 def test_registry(monkeypatch):
-    manager = pluggy.PluginManager(plugins.PROJECT_NAME)
-    manager.add_hookspecs(plugins.TaskHookSpecs)
+    manager = pluggy.PluginManager(PROJECT_NAME)
+    manager.add_hookspecs(TaskHookSpecs)
     manager.register(_TestFcPlugin(), name="test-fc")
-    monkeypatch.setattr(plugins, "_default_registry", TaskRegistry(manager))
+    monkeypatch.setattr(task_registry, "_default_registry", TaskRegistry(manager))
 
 
 def _fc_target(step: int, alpha: float = 3.0) -> tuple[float, float]:
@@ -124,7 +125,7 @@ def test_reset_follows_draw_episode_with_a_fresh_generator():
     # draw_episode itself follows the documented order: episode seed first, then the offsets
     rng = np.random.default_rng(11)
     seed = int(rng.integers(2**31 - 1))
-    expected_episode = plugins.get_task(TASK).episodes("train", 1, seed, {"offset": "random"})[0]
+    expected_episode = task_registry.get_task(TASK).episodes("train", 1, seed, {"offset": "random"})[0]
     expected_offsets = physics.noise_offsets("uniform", 4.0, rng, expected_episode.shape[0])
     np.testing.assert_array_equal(episode, expected_episode)
     np.testing.assert_array_equal(offsets, expected_offsets)
@@ -336,7 +337,7 @@ def test_bad_kwargs_raise_value_error(kwargs, message):
 
 
 def test_unknown_task_is_a_plugin_error_naming_it():
-    with pytest.raises(plugins.PluginError, match="nosuchtask"):
+    with pytest.raises(PluginError, match="nosuchtask"):
         envs.TeacherEnv(task="nosuchtask")
 
 
@@ -354,10 +355,10 @@ def test_bad_actions_raise_value_error():
 
 
 def test_real_fc_plugin_if_installed(monkeypatch):
-    monkeypatch.setattr(plugins, "_default_registry", None)
+    monkeypatch.setattr(task_registry, "_default_registry", None)
     try:
-        registry = plugins.get_registry(refresh=True)
-    except plugins.PluginError as exc:
+        registry = task_registry.get_registry(refresh=True)
+    except PluginError as exc:
         pytest.skip(f"installed plugins do not load: {exc}")
     if "fc" not in registry:
         pytest.skip("the FC plugin is not installed")

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conbots_cli.errors import ConbotsError
-from conbots_cli.tasks.plugins import (
+from conbots_cli.tasks import (
     ENTRY_POINT_GROUP,
     PluginError,
     Score,

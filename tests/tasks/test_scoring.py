@@ -9,7 +9,7 @@ import pytest
 
 from conbots_cli.board import physics
 from conbots_cli.tasks import scoring
-from conbots_cli.tasks.plugins import Score
+from conbots_cli.tasks import Score
 
 
 def reference_frechet(p: np.ndarray, q: np.ndarray) -> float:

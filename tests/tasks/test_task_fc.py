@@ -10,7 +10,7 @@ import pytest
 
 import conbots_fc
 from conbots_cli.board import physics
-from conbots_cli.tasks.plugins import PluginError, get_registry
+from conbots_cli.tasks import PluginError, get_registry
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,7 @@ import pytest
 
 import conbots_wesl
 from conbots_cli.board import physics
-from conbots_cli.tasks.plugins import PluginError, get_registry
+from conbots_cli.tasks import PluginError, get_registry
 from conbots_wesl import glyphs
 
 

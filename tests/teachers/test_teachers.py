@@ -13,11 +13,12 @@ import pytest
 
 from conbots_cli.board import envs
 from conbots_cli.board import physics
-from conbots_cli.tasks import plugins
+from conbots_cli.runtime.plugins import PROJECT_NAME
+from conbots_cli.tasks import registry as task_registry
 from conbots_cli.teachers import policies as teachers
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.io import sha256_file
-from conbots_cli.tasks.plugins import TaskInfo, TaskRegistry, hookimpl
+from conbots_cli.tasks import TaskHookSpecs, TaskInfo, TaskRegistry, hookimpl
 from reference_data import ARCHIVES
 
 HH_ARCHIVE = ARCHIVES / "HH_teacher.zip"
@@ -40,10 +41,10 @@ class _TestFcPlugin:
 
 @pytest.fixture
 def test_task(monkeypatch):
-    manager = pluggy.PluginManager(plugins.PROJECT_NAME)
-    manager.add_hookspecs(plugins.TaskHookSpecs)
+    manager = pluggy.PluginManager(PROJECT_NAME)
+    manager.add_hookspecs(TaskHookSpecs)
     manager.register(_TestFcPlugin(), name="test-fc")
-    monkeypatch.setattr(plugins, "_default_registry", TaskRegistry(manager))
+    monkeypatch.setattr(task_registry, "_default_registry", TaskRegistry(manager))
     return TASK
 
 

@@ -23,7 +23,7 @@ Two rules ship with the core:
   (:data:`SHAPE_ROTATION_BOUNDS`) plus translation, which calibrates size and slant of handwriting
   but cannot blow a motionless or tiny path up to the letter's size.
 
-Both return :class:`conbots_cli.tasks.plugins.Score` with the raw (aligned) distance beside the
+Both return :class:`conbots_cli.tasks.Score` with the raw (aligned) distance beside the
 similarity and the fitted transform in ``details``.
 """
 
@@ -36,7 +36,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from conbots_cli.tasks.plugins import Score
+from conbots_cli.tasks.hookspecs import Score
 
 FloatArray = NDArray[np.float64]
 

@@ -1,8 +1,8 @@
 """Example third-party conbots task plugin: ``circle``, ``figure-eight`` and ``spiral``.
 
-It uses only the public plugin contract: :data:`conbots_cli.tasks.plugins.hookimpl`,
-:class:`conbots_cli.tasks.plugins.TaskInfo`, :class:`conbots_cli.tasks.plugins.Score` and the scoring rules
-of :mod:`conbots_cli.tasks.scoring`. Copy it to write your own (see the README).
+It uses only the public plugin contract: :data:`conbots_cli.tasks.hookimpl`,
+:class:`conbots_cli.tasks.TaskInfo`, :class:`conbots_cli.tasks.Score` and the scoring rules
+of :mod:`conbots_cli.tasks` (``score_absolute``, ``score_shape``). Copy it to write your own (see the README).
 
 Every shape starts at the board's centre (30, 30), where the teacher–learner pair stands at reset,
 so the first target needs no approach. Coordinates are board units (the board is 60 × 60, y up);
@@ -21,8 +21,8 @@ about 1.3 board units per step (the action limit is 2), so a perfect follower ca
   through 12, 16. Training: ρ ~ U[10, 16], β ~ U[0, 2π).
 
 Scoring: ``circle`` and ``figure-eight`` are tracking tasks, scored where the path is
-(:func:`conbots_cli.tasks.scoring.score_absolute`, as FC); ``spiral`` is a drawing task, scored by shape
-after a bounded alignment (:func:`conbots_cli.tasks.scoring.score_shape`, as WESL). H3 threshold 0.5 for
+(:func:`conbots_cli.tasks.score_absolute`, as FC); ``spiral`` is a drawing task, scored by shape
+after a bounded alignment (:func:`conbots_cli.tasks.score_shape`, as WESL). H3 threshold 0.5 for
 all three (d ≤ about 0.56 of the target's radius; see the FC plugin for the calibration), H4
 convergence unit 3.
 
@@ -39,8 +39,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from conbots_cli.tasks import scoring
-from conbots_cli.tasks.plugins import Score, TaskInfo, hookimpl
+from conbots_cli.tasks import Score, TaskInfo, hookimpl, score_absolute, score_shape
 
 FloatArray = NDArray[np.float64]
 CENTRE = np.array([30.0, 30.0])
@@ -108,7 +107,7 @@ TASKS: dict[str, tuple[TaskInfo, Builder, Rule]] = {
             h4_convergence_unit=3,
         ),
         _circle_episodes,
-        scoring.score_absolute,
+        score_absolute,
     ),
     "figure-eight": (
         TaskInfo(
@@ -119,7 +118,7 @@ TASKS: dict[str, tuple[TaskInfo, Builder, Rule]] = {
             h4_convergence_unit=3,
         ),
         _figure_eight_episodes,
-        scoring.score_absolute,
+        score_absolute,
     ),
     "spiral": (
         TaskInfo(
@@ -130,7 +129,7 @@ TASKS: dict[str, tuple[TaskInfo, Builder, Rule]] = {
             h4_convergence_unit=3,
         ),
         _spiral_episodes,
-        scoring.score_shape,
+        score_shape,
     ),
 }
 """Task name → (what it declares, how its episodes are built, how a path is scored)."""

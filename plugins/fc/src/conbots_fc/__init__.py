@@ -27,7 +27,7 @@ could, rarely, give two offsets so close that the rounded episodes coincide).
 Scoring and thresholds
 ----------------------
 FC is about tracking the cursor where it is, so a path is scored by
-``conbots_cli.tasks.scoring.score_absolute`` (absolute position kept, no scale or rotation fitted).
+``conbots_cli.tasks.score_absolute`` (absolute position kept, no scale or rotation fitted).
 
 H3 threshold: 0.5 on ``score_absolute``'s scale (similarity exp(−(d/(κR))²), κ ≈ 0.672, R the
 cursor's radius, 13–15 board units), i.e. a Fréchet distance of at most about 0.56 R (≈ 8 board
@@ -68,9 +68,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from conbots_cli.tasks import scoring
+from conbots_cli.tasks import PluginError, Score, TaskInfo, hookimpl, score_absolute
 from conbots_cli.board.physics import FC_EPISODE_STEPS, fc_episode
-from conbots_cli.tasks.plugins import PluginError, Score, TaskInfo, hookimpl
 
 TASK_NAME = "fc"
 EVALUATION_SIZE = 50
@@ -82,7 +81,7 @@ PERIOD = 100.0 * math.pi
 """Period of the cursor's motion in φ: every angular frequency is a whole multiple of 1/50."""
 H4_CONVERGENCE_UNIT = 4
 H3_THRESHOLD = 0.5
-"""Similarity (on :func:`conbots_cli.tasks.scoring.score_absolute`'s scale) above which FC counts as
+"""Similarity (on :func:`conbots_cli.tasks.score_absolute`'s scale) above which FC counts as
 acquired (see the module docstring for the calibration)."""
 
 FloatArray = NDArray[np.float64]
@@ -160,7 +159,7 @@ def conbots_task_score(task: str, path: FloatArray, target: FloatArray) -> Score
     """Score a learner's path ``(T, 2)`` against an FC episode ``(T, 2)`` by absolute position."""
     if task != TASK_NAME:
         return None
-    return scoring.score_absolute(path, target)
+    return score_absolute(path, target)
 
 
 __all__ = [

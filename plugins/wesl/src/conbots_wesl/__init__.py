@@ -16,7 +16,7 @@ stands at reset).
   centre, where the pen stands at reset) or ``"centre"`` (each letter's bounding box centred on
   the board). See :mod:`conbots_wesl.glyphs` for why ``"start"`` is the default.
 
-Scoring: ``conbots_cli.tasks.scoring.score_shape`` — the paper calibrates size and slant of handwriting
+Scoring: ``conbots_cli.tasks.score_shape`` — the paper calibrates size and slant of handwriting
 before measuring, so the letters' rule aligns the path onto the letter by translation, a rotation
 of at most ±30° and a scale of ×½ to ×2 (bounded, so a degenerate path is not blown up to the
 letter's size).
@@ -58,8 +58,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from conbots_cli.tasks import scoring
-from conbots_cli.tasks.plugins import PluginError, Score, TaskInfo, hookimpl
+from conbots_cli.tasks import PluginError, Score, TaskInfo, hookimpl, score_shape
 
 from .glyphs import (
     ALPHABET,
@@ -75,7 +74,7 @@ TASK_NAME = "wesl"
 EVALUATION_SIZE = len(ALPHABET)
 H4_CONVERGENCE_UNIT = 3
 H3_THRESHOLD = 0.5
-"""Similarity (on :func:`conbots_cli.tasks.scoring.score_shape`'s scale) above which WESL counts as
+"""Similarity (on :func:`conbots_cli.tasks.score_shape`'s scale) above which WESL counts as
 acquired (see the module docstring for the calibration)."""
 
 FloatArray = NDArray[np.float64]
@@ -131,10 +130,10 @@ def conbots_task_episodes(
 @hookimpl
 def conbots_task_score(task: str, path: FloatArray, target: FloatArray) -> Score | None:
     """Score a learner's path ``(T, 2)`` against a letter ``(T, 2)`` up to a bounded similarity
-    transform (``conbots_cli.tasks.scoring.score_shape``)."""
+    transform (``conbots_cli.tasks.score_shape``)."""
     if task != TASK_NAME:
         return None
-    return scoring.score_shape(path, target)
+    return score_shape(path, target)
 
 
 __all__ = [
