@@ -30,7 +30,7 @@ import numpy as np
 import torch
 
 from conbots_cli.board import physics
-from conbots_cli.tasks import plugins
+from conbots_cli.tasks import get_task
 from conbots_cli.board.config import NoiseConfig
 from conbots_cli.evaluation.evaluate import EvaluationSettings, MeanPolicy, evaluation_set, rollout_episodes, sequential_paths
 from conbots_cli.learners.training import LearnerRunConfig, build_model, make_env, train_unit
@@ -64,7 +64,7 @@ def main() -> None:
     train_unit(model, 1500, 1, 2)
     state = {name: tensor.detach().numpy() for name, tensor in model.policy.state_dict().items()}
 
-    task = plugins.get_task("fc")
+    task = get_task("fc")
     settings = EvaluationSettings(task="fc", plugin=task.plugin, episodes=args.episodes, noise=NoiseConfig(kind="normal", level=16.0))
     evaluation = evaluation_set(task, settings, "constant")
     board = dict(stiffness=physics.MODALITIES["LH"], connected=True, step_scale=1.0)

@@ -16,7 +16,7 @@ from PIL import Image
 
 from conbots_cli import cli
 from conbots_cli.cli import tasks as tasks_command
-from conbots_cli.tasks.plugins import Score, TaskInfo, TaskRegistry, hookimpl, make_plugin_manager
+from conbots_cli.tasks import Score, TaskInfo, TaskRegistry, hookimpl, make_plugin_manager
 
 REPO = Path(__file__).resolve().parents[2]
 CONBOTS = Path(sys.executable).with_name("conbots")
@@ -158,7 +158,7 @@ def test_listing_marks_a_broken_plugin_and_exits_2(capsys, monkeypatch):
 CHECK_SHAPES = textwrap.dedent(
     """
     import numpy as np
-    from conbots_cli.tasks.plugins import get_registry
+    from conbots_cli.tasks import get_registry
 
     registry = get_registry(refresh=True)
     assert {"circle", "figure-eight", "spiral", "fc", "wesl"} <= set(registry.names), registry.names

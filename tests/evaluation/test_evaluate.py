@@ -13,7 +13,7 @@ import pytest
 import torch
 
 from conbots_cli.board import physics
-from conbots_cli.tasks import plugins
+from conbots_cli.tasks import get_task
 from conbots_cli.cli import main
 from conbots_cli.board.config import NoiseConfig
 from conbots_cli.board.envs import LearnerEnv, draw_episode
@@ -82,7 +82,7 @@ def test_mean_policy_is_sb3_predict_and_batch_invariant():
 
 def _evaluation(task: str, count: int, noise: str = "normal", level: float = 16.0):
     settings = EvaluationSettings(task=task, plugin=task, episodes=count, noise=NoiseConfig(kind=noise, level=level))
-    return evaluation_set(plugins.get_task(task), settings, "constant")
+    return evaluation_set(get_task(task), settings, "constant")
 
 
 @pytest.mark.parametrize("connected", [True, False])
@@ -196,7 +196,7 @@ def test_evaluate_writes_a_tidy_table_and_paths(run_copy, capsys):
         assert data["paths"].shape == (2 * 2 * 2 * 4, 250, 2)
         assert data["targets"].shape == (4, 250, 2)
         fc_rows = [i for i, task in enumerate(table["task"]) if task == "fc"]
-        task = plugins.get_task("fc")
+        task = get_task("fc")
         for row, table_row in enumerate(fc_rows[:5]):
             assert data["learner"][row] == table["learner"][table_row]
             assert data["episode"][row] == table["episode"][table_row]

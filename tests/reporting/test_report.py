@@ -17,7 +17,7 @@ import pytest
 from PIL import Image as PILImage
 
 from conbots_cli.analysis import paper_numbers
-from conbots_cli.tasks import plugins
+from conbots_cli.tasks import get_task
 from conbots_cli.reporting import report
 from conbots_cli.analysis import stats
 from conbots_cli.cli import main
@@ -136,7 +136,7 @@ def test_h2_to_h4_lines_match_stats_on_the_runs_matrices(built: report.ReportRes
         got = by_task[task]["hypotheses"]["H2"]
         assert got["statistic"] == pytest.approx(h2.statistic)
         assert got["mean_conn"] == pytest.approx(h2.mean_conn)
-        info = plugins.get_task(task).info
+        info = get_task(task).info
         h3 = stats.h3_first_crossing(conn, alone, info.h3_threshold)
         assert by_task[task]["hypotheses"]["H3"]["threshold"] == info.h3_threshold
         assert by_task[task]["hypotheses"]["H3"]["mean_alone"] == pytest.approx(h3.mean_alone)

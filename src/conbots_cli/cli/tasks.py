@@ -27,7 +27,7 @@ from rich.table import Table
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.io import atomic_path
 from conbots_cli.board.physics import BOARD_SIZE
-from conbots_cli.tasks.plugins import ENTRY_POINT_GROUP, PluginError, Task, get_registry
+from conbots_cli.tasks import ENTRY_POINT_GROUP, PluginError, Task, get_registry
 
 tasks_app = typer.Typer(
     name="tasks",
