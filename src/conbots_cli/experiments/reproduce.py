@@ -30,7 +30,6 @@ as files (a test checks that they agree). ``--config FILE`` runs a custom one.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import time
 from collections.abc import Callable, Mapping
@@ -45,6 +44,7 @@ from conbots_cli.runtime.config import StrictModel, build_config
 from conbots_cli.errors import ConbotsError
 from conbots_cli.teachers.gail import GailConfig
 from conbots_cli.runtime.io import sha256_file, write_json_atomic
+from conbots_cli.runtime.run_folder import FolderMessages, RunFolder, digest
 from conbots_cli.learners.training import A2CConfig
 
 STAGES: tuple[str, ...] = ("recordings", "expert", "teacher", "learners", "evaluate", "report")
@@ -260,27 +260,28 @@ class PipelineUI:
 # Stamps
 
 
-def _digest(data: Any) -> str:
-    return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode("utf-8")).hexdigest()
+REPRODUCE_FORMAT = "conbots.reproduce/1"
+OWNED: tuple[str, ...] = ("recordings", "expert", "teacher", "run", "report", STAGES_DIR)
+"""The folders a pipeline writes inside ``OUT`` (besides ``reproduce.json``)."""
 
 
-def _stamp_path(out: Path, stage: str) -> Path:
-    return out / STAGES_DIR / f"{stage}.json"
+def pipeline_folder(out: Path) -> RunFolder:
+    """The pipeline's :class:`RunFolder`: ``reproduce.json`` is its manifest, ``stages/`` its stamps."""
+    return RunFolder(out, REPRODUCE_FORMAT, OWNED, manifest_file="reproduce.json", messages=FolderMessages(label="--out"))
+
+
+_digest = digest
 
 
 def read_stamp(out: Path, stage: str) -> dict[str, Any] | None:
     """The stamp of ``stage`` in ``out``, ``None`` when missing or unreadable."""
-    try:
-        stamp = json.loads(_stamp_path(out, stage).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    return stamp if isinstance(stamp, dict) and stamp.get("format") == STAMP_FORMAT else None
+    return pipeline_folder(out).read_stamp(stage, STAMP_FORMAT)
 
 
 def write_stamp(out: Path, stage: str, key: str, config: Any, inputs: Mapping[str, Any], *,
                 complete: bool, outputs: Mapping[str, Any] | None = None, seconds: float | None = None) -> None:
     """Write the stamp of ``stage`` (atomically)."""
-    write_json_atomic(_stamp_path(out, stage), {
+    pipeline_folder(out).write_stamp(stage, {
         "format": STAMP_FORMAT,
         "stage": stage,
         "key": key,
@@ -293,30 +294,13 @@ def write_stamp(out: Path, stage: str, key: str, config: Any, inputs: Mapping[st
     })
 
 
-def _files_match(outputs: Mapping[str, Any], root: Path) -> bool:
-    """Whether every ``{"file": relative path, "sha256": …}`` entry of ``outputs`` is intact."""
-    for entry in outputs.values():
-        if isinstance(entry, Mapping) and "file" in entry:
-            path = root / entry["file"]
-            if not path.is_file() or ("sha256" in entry and sha256_file(path) != entry["sha256"]):
-                return False
-    return True
-
-
 def _done(out: Path, stage: str, key: str) -> dict[str, Any] | None:
     """The stamp if ``stage`` is complete with ``key`` and its recorded files are intact."""
-    stamp = read_stamp(out, stage)
-    if stamp and stamp.get("complete") and stamp.get("key") == key and _files_match(stamp.get("outputs", {}), out):
-        return stamp
-    return None
+    return pipeline_folder(out).finished_stamp(stage, STAMP_FORMAT, key)
 
 
 def _file_entry(out: Path, path: Path) -> dict[str, str]:
-    try:
-        rel = path.resolve().relative_to(out.resolve()).as_posix()
-    except ValueError:
-        rel = str(path.resolve())
-    return {"file": rel, "sha256": sha256_file(path)}
+    return pipeline_folder(out).file_entry(path)
 
 
 # --------------------------------------------------------------------------------------------
@@ -641,14 +625,15 @@ def run_pipeline(
     if workers < 1:
         raise ConbotsError(f"--workers {workers}: expected a whole number >= 1")
     out = Path(out)
+    folder = pipeline_folder(out)
     if out.exists() and not out.is_dir():
         raise ConbotsError(f"--out {out}: exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
-    from conbots_cli.tasks import plugins
+    from conbots_cli.tasks import get_task
 
     for task in config.evaluation.tasks:
-        plugins.get_task(task)  # an unknown task fails before any work
-    write_json_atomic(out / "reproduce.json", {"format": "conbots.reproduce/1", "config": config.model_dump(mode="json")})
+        get_task(task)  # an unknown task fails before any work
+    folder.write_manifest({"format": REPRODUCE_FORMAT, "config": config.model_dump(mode="json")})
     pipeline = _Pipeline(config, out, workers, force, ui or PipelineUI())
     tick = on_stage or (lambda name: None)
     source = pipeline.recordings()

@@ -73,13 +73,15 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from conbots_cli.tasks import plugins
-from conbots_cli.runtime import runs
+from conbots_cli.tasks import ENTRY_POINT_GROUP, Task, get_task
 from conbots_cli.board.config import CouplingConfig, NoiseConfig, Offset
 from conbots_cli.runtime.config import StrictModel
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.executors import Executor
 from conbots_cli.runtime.io import atomic_path, write_json_atomic, write_text_atomic
+from conbots_cli.runtime.run_folder import FolderMessages, RunFolder, differences, now_iso
+from conbots_cli.runtime.run_folder import identity as folder_identity
+from conbots_cli.runtime.versions import entry_point_version, package_versions
 from conbots_cli.board.config import CONDITIONS, ConditionName
 from conbots_cli.learners.training import A2CConfig
 
@@ -249,7 +251,7 @@ class RobustnessConfig(StrictModel):
         """A copy with every task's evaluation size explicit in ``episodes`` (so that a config that
         names the defaults and one that leaves them out are one config, with one digest). Looks
         the tasks up: an unknown task raises :class:`ConbotsError`."""
-        episodes = {name: self.episodes.get(name, plugins.get_task(name).info.evaluation_size) for name in self.tasks}
+        episodes = {name: self.episodes.get(name, get_task(name).info.evaluation_size) for name in self.tasks}
         return self.model_copy(update={"episodes": dict(sorted(episodes.items()))})
 
     def cells(self) -> list[Cell]:
@@ -345,7 +347,7 @@ def cell_seeds(config: RobustnessConfig, cell: Cell) -> dict[str, Any]:
 def identity(config: RobustnessConfig, teacher_checksum: str) -> dict[str, Any]:
     """The fields that decide a cell's result: the config without its extent
     (:data:`SCOPE_FIELDS`) and teacher spec, plus the teacher's checksum."""
-    flat = {key: value for key, value in runs.flatten(config.to_data()).items() if key.split(".")[0] not in SCOPE_FIELDS}
+    flat = folder_identity(config.to_data(), SCOPE_FIELDS)
     flat.pop("teacher", None)
     flat["teacher_checksum"] = teacher_checksum
     return flat
@@ -371,7 +373,7 @@ _EVALUATION_SETS: dict[str, Any] = {}
 """Per worker process: evaluation sets already drawn, by their settings (they are deterministic)."""
 
 
-def _evaluation_set(task: plugins.Task, settings: Any, offset: str | float) -> Any:
+def _evaluation_set(task: Task, settings: Any, offset: str | float) -> Any:
     from conbots_cli.evaluation.evaluate import evaluation_set
 
     key = json.dumps([settings.model_dump(mode="json"), offset], sort_keys=True)
@@ -382,7 +384,7 @@ def _evaluation_set(task: plugins.Task, settings: Any, offset: str | float) -> A
     return _EVALUATION_SETS[key]
 
 
-def evaluation_settings(config: RobustnessConfig, task: plugins.Task, cell: Cell) -> Any:
+def evaluation_settings(config: RobustnessConfig, task: Task, cell: Cell) -> Any:
     """The :class:`~conbots_cli.evaluation.evaluate.EvaluationSettings` of ``cell`` on ``task``: the cell's
     noise for the learner's view, ``config.eval_coupling``, ``config.eval_seed``."""
     from conbots_cli.evaluation.evaluate import EvaluationSettings
@@ -410,7 +412,7 @@ def score_policies(
     connected = config.eval_coupling == "teacher" and cell.condition == "connected"
     scores: dict[str, dict[str, dict[str, list[float]]]] = {}
     for name in config.tasks:
-        task = plugins.get_task(name)
+        task = get_task(name)
         episodes = _evaluation_set(task, evaluation_settings(config, task, cell), config.offset)
         paths = rollout_episodes(
             policy, teacher, episodes.episodes, episodes.offsets,
@@ -529,17 +531,25 @@ def read_cell(path: Path, cell: Cell, digest: str) -> dict[str, Any] | None:
     return data
 
 
+MESSAGES = FolderMessages(label="output folder", kind="conbots robustness")
+"""The sweep's wording of the run-folder refusals."""
+
+
+def sweep_folder(layout: SweepLayout) -> RunFolder:
+    """The :class:`RunFolder` of a sweep: it owns the cells, the manifest and the tables."""
+    return RunFolder(layout.root, FORMAT, (CELLS_DIR, MANIFEST_FILE, *OUTPUT_FILES), messages=MESSAGES)
+
+
 def read_manifest(layout: SweepLayout) -> dict[str, Any] | None:
     """The folder's manifest, ``None`` when there is none; :class:`ConbotsError` when foreign."""
-    if not layout.manifest.exists():
-        return None
-    try:
-        manifest = json.loads(layout.manifest.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ConbotsError(f"{layout.manifest}: unreadable ({exc}); use --force to start over") from None
-    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
-        raise ConbotsError(f"{layout.manifest}: not a conbots robustness manifest (field 'format' is not {FORMAT!r})")
-    return manifest
+    return sweep_folder(layout).read_manifest()
+
+
+def manifest_differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> list[tuple[str, Any, Any]]:
+    """The identity fields that differ between two sweep manifests (none when the digests agree)."""
+    if old.get("digest") == new["digest"]:
+        return []
+    return differences(old.get("identity", {}), new["identity"]) or [("digest", old.get("digest"), new["digest"])]
 
 
 def prepare_folder(layout: SweepLayout, manifest: dict[str, Any], force: bool) -> dict[str, Any]:
@@ -547,37 +557,13 @@ def prepare_folder(layout: SweepLayout, manifest: dict[str, Any], force: bool) -
 
     A folder made with another config (another digest) is refused with the first differing field
     unless ``force``, which removes the cells and tables first. A non-empty folder without a
-    manifest is refused unless ``force``.
+    manifest is refused unless ``force``. A resumed sweep keeps its ``created`` time and its log of
+    ``executions``.
     """
-    root = layout.root
-    if root.exists() and not root.is_dir():
-        raise ConbotsError(f"output folder {root}: exists and is not a directory")
-    if root.is_dir() and force:
-        for name in (CELLS_DIR, MANIFEST_FILE, *OUTPUT_FILES):
-            path = root / name
-            try:
-                if path.is_dir():
-                    shutil.rmtree(path)
-                elif path.exists():
-                    path.unlink()
-            except OSError as exc:
-                raise ConbotsError(f"{path}: could not remove ({exc.strerror or exc})") from None
-    elif root.is_dir():
-        old = read_manifest(layout)
-        if old is None and any(root.iterdir()):
-            raise ConbotsError(f"output folder {root}: exists, is not empty and has no {MANIFEST_FILE}; choose another --out or use --force")
-        if old is not None:
-            if old.get("digest") != manifest["digest"]:
-                a, b = old.get("identity", {}), manifest["identity"]
-                differing = [key for key in sorted(set(a) | set(b)) if a.get(key) != b.get(key)]
-                name = differing[0] if differing else "digest"
-                raise ConbotsError(
-                    f"{root} was created with a different config (field {name}: {json.dumps(a.get(name))} vs "
-                    f"{json.dumps(b.get(name))}); use --force to start over"
-                )
-            manifest = {**manifest, "created": old.get("created", manifest["created"]), "executions": old.get("executions", [])}
-    write_json_atomic(layout.manifest, manifest)
-    return manifest
+    written, _ = sweep_folder(layout).claim(
+        manifest, force, compare=manifest_differences, carry=("created", "executions")
+    )
+    return written
 
 
 def build_manifest(config: RobustnessConfig, teacher: Mapping[str, Any]) -> dict[str, Any]:
@@ -585,18 +571,18 @@ def build_manifest(config: RobustnessConfig, teacher: Mapping[str, Any]) -> dict
     task_names = dict.fromkeys([config.train_task, *config.tasks])
     tasks = {}
     for name in task_names:
-        task = plugins.get_task(name)
-        tasks[name] = {"plugin": task.plugin, "distribution": runs.plugin_version(task.plugin)}
+        task = get_task(name)
+        tasks[name] = {"plugin": task.plugin, "distribution": entry_point_version(ENTRY_POINT_GROUP, task.plugin)}
     return {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
-        "created": runs.now_iso(),
+        "created": now_iso(),
         "config": config.to_data(),
         "identity": identity(config, teacher["checksum"]),
         "digest": config_digest(config, teacher["checksum"]),
         "teacher": dict(teacher),
         "tasks": tasks,
-        "versions": runs.versions(),
+        "versions": package_versions(),
         "executions": [],
     }
 
@@ -1052,8 +1038,8 @@ def run_sweep(
     """
     started = time.perf_counter()
     for name in dict.fromkeys([config.train_task, *config.tasks]):
-        plugins.get_task(name)
-    if not plugins.get_task(config.train_task).info.trainable:
+        get_task(name)
+    if not get_task(config.train_task).info.trainable:
         raise ConbotsError(f"train_task {config.train_task!r}: the task's plugin says learners cannot be trained on it")
     teacher = teacher_identity(config.teacher)
     config = config.resolved().model_copy(update={"teacher": teacher["spec"]})
@@ -1072,7 +1058,7 @@ def run_sweep(
     data_config = config.to_data()
     jobs = [CellJob(data_config, teacher["spec"], teacher["checksum"], digest, cell) for cell in pending]
     seconds: list[float] = []
-    execution = {"started": runs.now_iso(), **executor.describe(), "cells_pending": len(jobs)}
+    execution = {"started": now_iso(), **executor.describe(), "cells_pending": len(jobs)}
     try:
         with closing(executor.map_unordered(run_cell, jobs)) as finished:
             for index, data in finished:
@@ -1084,9 +1070,9 @@ def run_sweep(
                 if on_cell is not None:
                     on_cell(cell, data)
     finally:
-        execution.update({"finished": runs.now_iso(), "cells_run": len(seconds), "cell_seconds": seconds})
+        execution.update({"finished": now_iso(), "cells_run": len(seconds), "cell_seconds": seconds})
         manifest["executions"] = [*manifest.get("executions", []), execution]
-        write_json_atomic(layout.manifest, manifest)
+        sweep_folder(layout).write_manifest(manifest)
     rows = build_rows(config, results)
     tables = tables_data(config, manifest, rows)
     outputs = write_tables(layout, tables, rows) + write_scores(layout, config, results)

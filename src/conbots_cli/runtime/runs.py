@@ -23,20 +23,18 @@ with a one-line :class:`ConbotsError` naming the first differing field.
 from __future__ import annotations
 
 import concurrent.futures
-import hashlib
-import json
 import multiprocessing
 import queue as queue_module
-import shutil
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, TypeVar
 
 from conbots_cli.learners import snapshots
 from conbots_cli.errors import ConbotsError
-from conbots_cli.runtime.io import write_json_atomic
+from conbots_cli.runtime.run_folder import FolderMessages, RunFolder, differences, digest, flatten, now_iso
+from conbots_cli.runtime.run_folder import identity as run_folder_identity
+from conbots_cli.runtime.versions import entry_point_version, package_versions
 
 RUN_FORMAT = "conbots-learner-run"
 RUN_FORMAT_VERSION = 1
@@ -45,11 +43,6 @@ SCOPE_FIELDS: tuple[str, ...] = ("learners", "units", "conditions")
 """Config fields that only set how much work a run holds; they may change between invocations."""
 OWNED_ENTRIES: tuple[str, ...] = ("learners", "evaluations", "paths", "scores.parquet", "scores.csv", MANIFEST_FILE)
 """What ``--force`` removes from a run folder (nothing else in it is touched)."""
-
-
-def now_iso() -> str:
-    """The current time, UTC, ISO 8601 to the second."""
-    return datetime.now(timezone.utc).isoformat(timespec="seconds")
 
 
 @dataclass(frozen=True)
@@ -100,126 +93,83 @@ class RunLayout:
 
 
 # --------------------------------------------------------------------------------------------
-# Manifest and config comparison
+# Manifest and config comparison (the learner run's rules over :class:`RunFolder`)
+
+MESSAGES = FolderMessages(
+    label="run folder",
+    kind="conbots learner-run",
+    missing_manifest="{label} {root}: no {manifest} (not written by conbots train-learner)",
+)
+"""The learner run's wording of the run-folder refusals."""
 
 
-def flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Nested mappings as one level of dotted keys (``{"env": {"noise": {"level": 16}}}`` →
-    ``{"env.noise.level": 16}``); lists and tuples are values."""
-    flat: dict[str, Any] = {}
-    for key, value in data.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, Mapping):
-            flat.update(flatten(value, name + "."))
-        else:
-            flat[name] = list(value) if isinstance(value, tuple) else value
-    return flat
+def run_folder(layout: RunLayout) -> RunFolder:
+    """The :class:`RunFolder` of a learner run (owned entries :data:`OWNED_ENTRIES`)."""
+    return RunFolder(layout.root, RUN_FORMAT, OWNED_ENTRIES, messages=MESSAGES, required=("config",))
 
 
 def identity(config: Mapping[str, Any]) -> dict[str, Any]:
     """The fields of a run config that define *what* is computed: all but the scope and the
     teacher's spec (the teacher is compared by checksum, so a moved file is still the same)."""
-    return {key: value for key, value in flatten(config).items() if key not in SCOPE_FIELDS and key != "teacher"}
+    return run_folder_identity(config, (*SCOPE_FIELDS, "teacher"))
 
 
 def config_digest(config: Mapping[str, Any]) -> str:
     """SHA-256 of the canonical JSON of :func:`identity` (recorded in every snapshot's card)."""
-    text = json.dumps(identity(config), sort_keys=True, default=str)
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+    return digest(identity(config))
 
 
 def config_differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> list[tuple[str, Any, Any]]:
     """``(field, old value, new value)`` for every identity field that differs, sorted by field;
     a field present on one side only shows ``None`` on the other."""
-    a, b = identity(old), identity(new)
-    return [(key, a.get(key), b.get(key)) for key in sorted(set(a) | set(b)) if a.get(key) != b.get(key)]
+    return differences(identity(old), identity(new))
 
 
-def _shown(value: Any) -> str:
-    return json.dumps(value, default=str) if not isinstance(value, str) else value
+def manifest_differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> list[tuple[str, Any, Any]]:
+    """The config differences of two learner-run manifests, a different teacher (by checksum) first."""
+    found = config_differences(old["config"], new["config"])
+    old_teacher, new_teacher = old.get("teacher") or {}, new.get("teacher") or {}
+    old_checksum, new_checksum = old_teacher.get("checksum"), str(new_teacher.get("checksum"))
+    if old_checksum != new_checksum:
+        found.insert(0, (
+            "teacher",
+            f"{old_teacher.get('spec')} (checksum {str(old_checksum)[:12]})",
+            f"{new['config'].get('teacher')} (checksum {new_checksum[:12]})",
+        ))
+    return found
 
 
 def read_manifest(layout: RunLayout) -> dict[str, Any] | None:
     """The run's manifest, ``None`` when there is none; :class:`ConbotsError` when it is corrupt."""
-    path = layout.manifest
-    if not path.exists():
-        return None
-    try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConbotsError(f"{path}: unreadable ({exc}); use --force to start over") from None
-    except json.JSONDecodeError as exc:
-        raise ConbotsError(f"{path}: not valid JSON ({exc.msg}, line {exc.lineno}); use --force to start over") from None
-    if not isinstance(manifest, dict) or manifest.get("format") != RUN_FORMAT or not isinstance(manifest.get("config"), dict):
-        raise ConbotsError(f"{path}: not a conbots learner-run manifest (field 'format' is not {RUN_FORMAT!r})")
-    return manifest
+    return run_folder(layout).read_manifest()
 
 
 def require_manifest(layout: RunLayout) -> dict[str, Any]:
     """The run's manifest; :class:`ConbotsError` when ``layout.root`` is not a run folder."""
-    if not layout.root.is_dir():
-        raise ConbotsError(f"run folder {layout.root}: not found")
-    manifest = read_manifest(layout)
-    if manifest is None:
-        raise ConbotsError(f"run folder {layout.root}: no {MANIFEST_FILE} (not written by conbots train-learner)")
-    return manifest
+    return run_folder(layout).require_manifest()
 
 
 def check_compatible(layout: RunLayout, manifest: Mapping[str, Any], config: Mapping[str, Any], teacher_checksum: str) -> None:
     """Raise :class:`ConbotsError` when ``config`` or the teacher differ from the run's manifest."""
-    differences = config_differences(manifest["config"], config)
-    old_checksum = (manifest.get("teacher") or {}).get("checksum")
-    if old_checksum != teacher_checksum:
-        old_spec = (manifest.get("teacher") or {}).get("spec")
-        differences.insert(
-            0, ("teacher", f"{old_spec} (checksum {str(old_checksum)[:12]})", f"{config.get('teacher')} (checksum {teacher_checksum[:12]})")
-        )
-    if differences:
-        field, a, b = differences[0]
-        more = f"; +{len(differences) - 1} more" if len(differences) > 1 else ""
-        raise ConbotsError(
-            f"{layout.root} was created with a different config (field {field}: {_shown(a)} vs {_shown(b)}{more}); "
-            "use --force to start over"
-        )
+    new = {"config": config, "teacher": {"checksum": teacher_checksum}}
+    run_folder(layout).refuse_different(manifest_differences(manifest, new))
 
 
 def clear_run(layout: RunLayout) -> None:
     """Remove what conbots wrote in a run folder (:data:`OWNED_ENTRIES`), for ``--force``."""
-    for name in OWNED_ENTRIES:
-        path = layout.root / name
-        try:
-            if path.is_dir():
-                shutil.rmtree(path)
-            elif path.exists():
-                path.unlink()
-        except OSError as exc:
-            raise ConbotsError(f"{path}: could not remove ({exc.strerror or exc})") from None
+    run_folder(layout).clear()
 
 
 def prepare_run(layout: RunLayout, manifest: dict[str, Any], force: bool) -> dict[str, Any]:
     """Open (or create) the run folder for ``manifest`` (built by the caller) and write it.
 
-    An existing run must match (:func:`check_compatible`) unless ``force``, which first removes
+    An existing run must match (:func:`manifest_differences`) unless ``force``, which first removes
     everything conbots wrote there. A folder that exists, is not empty and holds no manifest is
     refused unless ``force``. The manifest keeps the first ``created`` time of a resumed run.
     Returns the manifest written.
     """
-    root = layout.root
-    if root.exists() and not root.is_dir():
-        raise ConbotsError(f"run folder {root}: exists and is not a directory")
-    if force:
-        if root.is_dir():
-            clear_run(layout)
-    elif root.is_dir():
-        old = read_manifest(layout)
-        if old is None:
-            if any(root.iterdir()):
-                raise ConbotsError(f"run folder {root}: exists, is not empty and has no {MANIFEST_FILE}; choose another --out or use --force")
-        else:
-            check_compatible(layout, old, manifest["config"], manifest["teacher"]["checksum"])
-            manifest = {**manifest, "created": old.get("created", manifest.get("created"))}
-    write_json_atomic(layout.manifest, manifest)
-    return manifest
+    written, _ = run_folder(layout).claim(manifest, force, compare=manifest_differences, carry=("created",))
+    return written
 
 
 # --------------------------------------------------------------------------------------------
@@ -407,29 +357,19 @@ def run_jobs(
 
 
 def versions() -> dict[str, str]:
-    """Versions of the packages a run's results depend on."""
-    import platform
-    from importlib.metadata import PackageNotFoundError, version
-
-    found = {"python": platform.python_version()}
-    for name in ("conbots", "torch", "stable-baselines3", "gymnasium", "numpy", "safetensors"):
-        try:
-            found[name] = version(name)
-        except PackageNotFoundError:
-            found[name] = "not installed"
-    return found
+    """Versions of the packages a run's results depend on (:func:`package_versions`)."""
+    return package_versions()
 
 
 def plugin_version(plugin: str) -> str | None:
-    """The distribution and version that provide the entry-point plugin ``plugin`` (``None`` if none)."""
-    from importlib.metadata import entry_points
+    """The distribution and version that provide the task plugin ``plugin`` (``None`` if none).
 
-    from conbots_cli.tasks.plugins import ENTRY_POINT_GROUP
+    Kept for the learner stages' callers; new code calls :func:`entry_point_version` with
+    ``conbots_cli.tasks.plugins.ENTRY_POINT_GROUP`` itself (imported here lazily: ``runtime`` sits
+    below ``tasks``)."""
+    from conbots_cli.runtime.plugins import ENTRY_POINT_GROUP
 
-    for point in entry_points(group=ENTRY_POINT_GROUP):
-        if point.name == plugin and point.dist is not None:
-            return f"{point.dist.name} {point.dist.version}"
-    return None
+    return entry_point_version(ENTRY_POINT_GROUP, plugin)
 
 
 def iter_chains(learners: int, conditions: Iterable[str]) -> list[tuple[int, str]]:

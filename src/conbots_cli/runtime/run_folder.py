@@ -1,0 +1,325 @@
+"""One run folder for every command that writes results: ownership, manifest, config check, stamps.
+
+A :class:`RunFolder` is a directory owned by one *kind* of run, named by the ``format`` field of
+its manifest (``conbots-learner-run``, ``conbots-robustness``, ``conbots.train-teacher``, …). It
+knows
+
+* **what the run owns** (:attr:`RunFolder.owned`: the entries ``--force`` removes; nothing else in
+  the folder is touched, so a user's own notes beside the results survive);
+* **the manifest** (:meth:`RunFolder.read_manifest`, :meth:`RunFolder.write_manifest`): the
+  validated config, versions (:func:`conbots_cli.runtime.versions.package_versions`), seeds and the
+  inputs' checksums, written atomically (:mod:`conbots_cli.runtime.io`) as strict JSON
+  (:func:`conbots_cli.runtime.jsonsafe.json_ready`);
+* **the config check** (:meth:`RunFolder.claim`): an existing run is resumed only when its
+  *identity* — the config without its *scope fields* (how much work: more learners or units extend a
+  run) — is the same; otherwise one line names the first differing field: ``… was created with a
+  different config (field seed: 0 vs 1); use --force to start over``;
+* **stage stamps** (:meth:`RunFolder.write_stamp`, :meth:`RunFolder.finished_stamp`): small JSON
+  files ``stages/<stage>.json`` that say a stage of a composed run finished with a given key and
+  which files it wrote (``conbots reproduce`` skips a stage whose stamp still matches);
+* **a lock** (:meth:`RunFolder.lock`): a hook for an exclusive lock held while a run writes; today a
+  no-op (issue 13 adds an ``fcntl.flock`` on ``.lock`` here, and every caller gets it).
+
+Each caller keeps its own layout (a thin class with the folder's paths) and its own wording of the
+refusals (:class:`FolderMessages`), which users and tests already know.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import shutil
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from conbots_cli.errors import ConbotsError
+from conbots_cli.runtime.io import sha256_file, write_text_atomic
+from conbots_cli.runtime.jsonsafe import json_ready
+
+MANIFEST_FILE = "manifest.json"
+STAGES_DIR = "stages"
+
+Difference = tuple[str, Any, Any]
+"""``(field, old value, new value)``; a field present on one side only shows ``None`` on the other."""
+Differences = Callable[[Mapping[str, Any], Mapping[str, Any]], list[Difference]]
+"""Compares the manifest found in a folder with the one a new invocation would write."""
+
+
+def now_iso() -> str:
+    """The current time, UTC, ISO 8601 to the second."""
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def write_json_strict(destination: str | Path, data: Any) -> None:
+    """Write ``data`` as indented strict JSON (:func:`json_ready`: no NaN literals) atomically."""
+    text = json.dumps(json_ready(data), indent=2, sort_keys=False, allow_nan=False, default=str)
+    write_text_atomic(destination, text + "\n")
+
+
+# --------------------------------------------------------------------------------------------
+# Config identity
+
+
+def flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested mappings as one level of dotted keys (``{"env": {"noise": {"level": 16}}}`` →
+    ``{"env.noise.level": 16}``); lists and tuples are values (tuples become lists)."""
+    flat: dict[str, Any] = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat.update(flatten(value, name + "."))
+        else:
+            flat[name] = list(value) if isinstance(value, tuple) else value
+    return flat
+
+
+def identity(config: Mapping[str, Any], excluded: Sequence[str] = ()) -> dict[str, Any]:
+    """The flattened fields of ``config`` that define *what* a run computes: all but those whose
+    first dotted part is in ``excluded`` (the scope fields, a spec compared by checksum instead)."""
+    return {key: value for key, value in flatten(config).items() if key.split(".")[0] not in excluded}
+
+
+def digest(data: Any) -> str:
+    """SHA-256 of the canonical JSON (sorted keys) of ``data``."""
+    return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode("utf-8")).hexdigest()
+
+
+def differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> list[Difference]:
+    """``(field, old, new)`` for every key of two flat identities that differs, sorted by field."""
+    return [(key, old.get(key), new.get(key)) for key in sorted(set(old) | set(new)) if old.get(key) != new.get(key)]
+
+
+def shown(value: Any) -> str:
+    """A value as the refusal shows it: strings as they are, anything else as JSON."""
+    return value if isinstance(value, str) else json.dumps(value, default=str)
+
+
+# --------------------------------------------------------------------------------------------
+# The folder
+
+
+@dataclass(frozen=True)
+class FolderMessages:
+    """How a kind of run words its refusals (``str.format`` templates).
+
+    Fields available: ``root``, ``label``, ``manifest`` (the file's name), ``path`` (the
+    manifest's path), ``format``, ``kind``, ``field``, ``old``, ``new``, ``more`` (``"; +2 more"``
+    or empty).
+    """
+
+    label: str = "run folder"
+    kind: str = "conbots run"
+    not_a_directory: str = "{label} {root}: exists and is not a directory"
+    not_ours: str = "{label} {root}: exists, is not empty and has no {manifest}; choose another --out or use --force"
+    foreign_manifest: str = "{path}: not a {kind} manifest (field 'format' is not {format!r})"
+    different: str = "{root} was created with a different config (field {field}: {old} vs {new}{more}); use --force to start over"
+    needs_resume: str = "{root}: holds a run; pass --resume to continue it or --force to start over"
+    not_found: str = "{label} {root}: not found"
+    missing_manifest: str = "{label} {root}: no {manifest}"
+
+
+class RunFolder:
+    """A folder owned by one kind of run (module docstring).
+
+    ``format``: the manifest's ``format`` field; ``owned``: the entries (files or folders, relative
+    to ``root``) the run writes, which ``--force`` removes; ``required``: manifest fields that must
+    be mappings for the manifest to count as this kind's (e.g. ``("config",)``).
+    """
+
+    def __init__(
+        self,
+        root: str | Path,
+        format: str,
+        owned: Sequence[str],
+        *,
+        manifest_file: str = MANIFEST_FILE,
+        messages: FolderMessages | None = None,
+        required: Sequence[str] = (),
+    ) -> None:
+        self.root = Path(root)
+        self.format = format
+        self.manifest_file = manifest_file
+        self.owned = tuple(dict.fromkeys([*owned, manifest_file]))
+        self.messages = messages or FolderMessages()
+        self.required = tuple(required)
+
+    # paths ------------------------------------------------------------------------------------
+    @property
+    def manifest_path(self) -> Path:
+        return self.root / self.manifest_file
+
+    def path(self, *parts: str) -> Path:
+        """``root / parts…``."""
+        return self.root.joinpath(*parts)
+
+    def _error(self, template: str, **fields: Any) -> ConbotsError:
+        m = self.messages
+        values = {"root": self.root, "label": m.label, "kind": m.kind, "manifest": self.manifest_file,
+                  "path": self.manifest_path, "format": self.format, **fields}
+        return ConbotsError(template.format(**values))
+
+    # manifest ---------------------------------------------------------------------------------
+    def read_manifest(self) -> dict[str, Any] | None:
+        """The manifest, ``None`` when there is none; :class:`ConbotsError` when it is unreadable,
+        not JSON, or another kind's."""
+        path = self.manifest_path
+        if not path.exists():
+            return None
+        try:
+            manifest = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ConbotsError(f"{path}: unreadable ({exc}); use --force to start over") from None
+        except json.JSONDecodeError as exc:
+            raise ConbotsError(f"{path}: not valid JSON ({exc.msg}, line {exc.lineno}); use --force to start over") from None
+        ours = isinstance(manifest, dict) and manifest.get("format") == self.format
+        if not ours or any(not isinstance(manifest.get(name), dict) for name in self.required):
+            raise self._error(self.messages.foreign_manifest)
+        return manifest
+
+    def require_manifest(self) -> dict[str, Any]:
+        """The manifest of an existing run; :class:`ConbotsError` when the folder or it is missing."""
+        if not self.root.is_dir():
+            raise self._error(self.messages.not_found)
+        manifest = self.read_manifest()
+        if manifest is None:
+            raise self._error(self.messages.missing_manifest)
+        return manifest
+
+    def write_manifest(self, manifest: Mapping[str, Any]) -> None:
+        """Write ``manifest`` atomically as strict JSON."""
+        write_json_strict(self.manifest_path, manifest)
+
+    # ownership --------------------------------------------------------------------------------
+    def holds_owned_files(self) -> bool:
+        """Whether any entry the run owns exists (a manifest or not)."""
+        return any(self.path(name).exists() for name in self.owned)
+
+    def clear(self) -> None:
+        """Remove what the run owns (:attr:`owned`), for ``--force``; nothing else is touched."""
+        for name in self.owned:
+            path = self.path(name)
+            try:
+                if path.is_dir():
+                    shutil.rmtree(path)
+                elif path.exists():
+                    path.unlink()
+            except OSError as exc:
+                raise ConbotsError(f"{path}: could not remove ({exc.strerror or exc})") from None
+
+    def refuse_different(self, found: Sequence[Difference]) -> None:
+        """Raise the one-line refusal naming the first of ``found`` (if any)."""
+        if not found:
+            return
+        field, old, new = found[0]
+        more = f"; +{len(found) - 1} more" if len(found) > 1 else ""
+        raise self._error(self.messages.different, field=field, old=shown(old), new=shown(new), more=more)
+
+    def claim(
+        self,
+        manifest: Mapping[str, Any],
+        force: bool,
+        *,
+        compare: Differences,
+        carry: Sequence[str] = ("created",),
+        resume: bool | None = None,
+        only_owned_block: bool = False,
+    ) -> tuple[dict[str, Any], dict[str, Any] | None]:
+        """Open (or create) the folder for a run whose manifest is ``manifest``, and write it.
+
+        * ``force``: first remove what the run owns (:meth:`clear`), then start over;
+        * an existing manifest must agree: ``compare(old, new)`` lists the differences and the
+          first is refused (:meth:`refuse_different`); with ``resume=False`` an existing run is
+          refused outright (``needs_resume``: a command that resumes only when asked);
+          fields in ``carry`` (the first ``created`` time, a log of executions) are kept from it;
+        * a folder without a manifest is refused if it is not empty — or, with
+          ``only_owned_block``, only if it holds entries the run owns.
+
+        Returns ``(manifest written, previous manifest or None)``.
+        """
+        root = self.root
+        if root.exists() and not root.is_dir():
+            raise self._error(self.messages.not_a_directory)
+        previous: dict[str, Any] | None = None
+        written = dict(manifest)
+        if force:
+            if root.is_dir():
+                self.clear()
+        elif root.is_dir():
+            previous = self.read_manifest()
+            if previous is None:
+                blocked = self.holds_owned_files() if only_owned_block else any(root.iterdir())
+                if blocked:
+                    raise self._error(self.messages.not_ours)
+            else:
+                if resume is False:
+                    raise self._error(self.messages.needs_resume)
+                self.refuse_different(compare(previous, manifest))
+                written.update({name: previous[name] for name in carry if name in previous})
+        root.mkdir(parents=True, exist_ok=True)
+        self.write_manifest(written)
+        return written, previous
+
+    @contextlib.contextmanager
+    def lock(self) -> Iterator[RunFolder]:
+        """Hold the folder for one writer while the block runs (a no-op until issue 13 adds an
+        exclusive ``fcntl.flock`` on ``root/.lock`` here)."""
+        yield self
+
+    # stage stamps -----------------------------------------------------------------------------
+    def stamp_path(self, stage: str) -> Path:
+        return self.root / STAGES_DIR / f"{stage}.json"
+
+    def read_stamp(self, stage: str, format: str) -> dict[str, Any] | None:
+        """The stamp of ``stage`` written with ``format``; ``None`` when missing or unreadable."""
+        try:
+            stamp = json.loads(self.stamp_path(stage).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return None
+        return stamp if isinstance(stamp, dict) and stamp.get("format") == format else None
+
+    def write_stamp(self, stage: str, stamp: Mapping[str, Any]) -> None:
+        """Write the stamp of ``stage`` atomically (strict JSON)."""
+        write_json_strict(self.stamp_path(stage), stamp)
+
+    def file_entry(self, path: Path) -> dict[str, str]:
+        """``{"file": path relative to root (absolute if outside), "sha256": …}`` for a stamp."""
+        try:
+            relative = path.resolve().relative_to(self.root.resolve()).as_posix()
+        except ValueError:
+            relative = str(path.resolve())
+        return {"file": relative, "sha256": sha256_file(path)}
+
+    def files_intact(self, outputs: Mapping[str, Any]) -> bool:
+        """Whether every ``{"file": …, "sha256": …}`` entry of ``outputs`` exists with that checksum."""
+        for entry in outputs.values():
+            if isinstance(entry, Mapping) and "file" in entry:
+                path = self.root / entry["file"]
+                if not path.is_file() or ("sha256" in entry and sha256_file(path) != entry["sha256"]):
+                    return False
+        return True
+
+    def finished_stamp(self, stage: str, format: str, key: str) -> dict[str, Any] | None:
+        """The stamp of ``stage`` if it is complete with ``key`` and its recorded files are intact."""
+        stamp = self.read_stamp(stage, format)
+        if stamp and stamp.get("complete") and stamp.get("key") == key and self.files_intact(stamp.get("outputs", {})):
+            return stamp
+        return None
+
+
+__all__ = [
+    "Difference",
+    "FolderMessages",
+    "MANIFEST_FILE",
+    "RunFolder",
+    "differences",
+    "digest",
+    "flatten",
+    "identity",
+    "now_iso",
+    "shown",
+    "write_json_strict",
+]
