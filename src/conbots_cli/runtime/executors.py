@@ -7,6 +7,14 @@ must not depend on which process or machine runs it: the robustness sweep's cell
 seed from the config and their own coordinates, so their results are identical whichever executor
 runs them and however many workers it has.
 
+Every executor also runs *reporting* tasks (:meth:`Executor.run`): ``fn(task, report, should_stop)``
+gets a ``report(event)`` callable whose events (picklable, e.g. :class:`Event`) reach the caller's
+``on_event`` while the task runs, and a ``should_stop()`` flag that turns true once another task
+failed, so long tasks can stop at their next checkpoint (a learner chain after a whole game unit).
+:func:`run_ordered` collects the results in task order — results never depend on the executor or
+its number of workers (the tasks derive their seeds from their own identity). ``map_unordered`` is
+the same engine for plain ``fn(task)`` functions.
+
 Three executors:
 
 * :class:`SerialExecutor` (``serial``): in this process, one task after another. No isolation: a
@@ -40,20 +48,31 @@ and running it again would fail the same way; it is re-raised in the caller (Ray
 
 Stopping
 --------
-If the caller stops consuming (an exception, Ctrl-C, ``close()``), tasks not started are cancelled
-and running ones are stopped: the local pool's worker processes are terminated, Ray tasks are
-cancelled with ``force=True``. Finished results already yielded are the caller's to keep.
+When a task raises, the stop flag is raised, no further task is started, the tasks running are
+waited for (their results are still yielded, so the caller keeps them; a reporting task sees
+``should_stop()`` and returns early) and then the exception is re-raised. If the caller stops
+consuming (an exception, Ctrl-C, ``close()``), tasks not started are cancelled and running ones are
+stopped: the local pool's worker processes are terminated, Ray tasks are cancelled with
+``force=True``. Finished results already yielded are the caller's to keep.
+
+Events: the serial executor delivers them at once; the local pool through a ``multiprocessing``
+queue drained every :data:`POLL_SECONDS`; Ray with the task's result (when the task finishes).
+Ray tasks do not see the stop flag (they are cancelled instead when the caller stops).
 """
 
 from __future__ import annotations
 
 import concurrent.futures
+import functools
 import multiprocessing
 import os
+import queue as queue_module
 import sys
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import closing
+from dataclasses import dataclass
 from typing import Any, Protocol, TypeVar, runtime_checkable
 
 from conbots_cli.errors import ConbotsError
@@ -65,6 +84,62 @@ EXECUTORS: tuple[str, ...] = ("local", "ray", "serial")
 DEFAULT_MAX_RETRIES = 3
 """Attempts after the first for a task whose worker died (Ray's default ``max_retries``)."""
 RAY_INSTALL_HINT = "pip install 'conbots[ray]'"
+POLL_SECONDS = 0.1
+"""How often the local pool passes queued progress events on while it waits for results."""
+
+
+@dataclass(frozen=True)
+class Event:
+    """A progress report from a task (picklable, sent from worker processes through a queue).
+
+    Learner runs use ``kind`` ``"unit_start"`` (``value``: steps in the unit), ``"steps"``
+    (``value``: steps done in the unit so far), ``"unit_done"`` (``value``: seconds),
+    ``"chain_done"``, ``"eval_done"`` (``value``: snapshots evaluated, ``text``: the task).
+    """
+
+    kind: str
+    learner: int
+    condition: str
+    unit: int = -1
+    value: float = 0.0
+    text: str = ""
+
+
+Report = Callable[[Any], None]
+"""Passes one progress event to the caller."""
+ShouldStop = Callable[[], bool]
+"""True once the run is being stopped (another task failed)."""
+OnEvent = Callable[[Any], None] | None
+
+
+def _ignore(event: Any) -> None:
+    """The ``report`` of a run nobody listens to."""
+
+
+def _never() -> bool:
+    return False
+
+
+# The reporting channel of this process: set by a local worker's initializer (a queue and an
+# event shared with the driver) or by the serial executor for the duration of a run.
+_channel_report: Report = _ignore
+_channel_should_stop: ShouldStop = _never
+
+
+def _call_reporting(fn: Callable[[Any, Report, ShouldStop], Any], task: Any) -> Any:
+    """Run a reporting task with this process's channel (module level, so it pickles)."""
+    return fn(task, _channel_report, _channel_should_stop)
+
+
+def _call_plain(fn: Callable[[Any], Any], task: Any, report: Report, should_stop: ShouldStop) -> Any:
+    """A plain ``fn(task)`` as a reporting task."""
+    return fn(task)
+
+
+def _call_collecting(fn: Callable[[Any, Report, ShouldStop], Any], task: Any) -> tuple[Any, list[Any]]:
+    """Run a reporting task and return its events with its result (for Ray)."""
+    events: list[Any] = []
+    return fn(task, events.append, _never), events
 
 
 @runtime_checkable
@@ -75,13 +150,20 @@ class Executor(Protocol):
     workers: int
     max_retries: int
 
-    def map_unordered(self, fn: Callable[[T], R], tasks: Sequence[T]) -> Iterator[tuple[int, R]]:
-        """Yield ``(index into tasks, fn(tasks[index]))`` for every task, in completion order.
+    def run(
+        self, fn: Callable[[T, Report, ShouldStop], R], tasks: Sequence[T], on_event: OnEvent = None
+    ) -> Iterator[tuple[int, R]]:
+        """Yield ``(index into tasks, fn(tasks[index], report, should_stop))`` in completion order.
 
-        ``fn`` must be a module-level (importable) function and the tasks and results picklable.
-        A task's exception is re-raised here; a task whose worker died is retried (module
-        docstring). Closing the iterator early stops the remaining work.
+        ``fn`` must be a module-level (importable) function and the tasks and results picklable;
+        ``report(event)`` reaches ``on_event``. A task's exception is re-raised after the running
+        tasks returned; a task whose worker died is retried (module docstring). Closing the
+        iterator early stops the remaining work.
         """
+        ...
+
+    def map_unordered(self, fn: Callable[[T], R], tasks: Sequence[T]) -> Iterator[tuple[int, R]]:
+        """:meth:`run` for a plain ``fn(task)``: ``(index, fn(tasks[index]))`` in completion order."""
         ...
 
     def describe(self) -> dict[str, Any]:
@@ -106,6 +188,12 @@ class _ExecutorBase:
     def describe(self) -> dict[str, Any]:
         return {"executor": self.name, "workers": self.workers, "max_retries": self.max_retries}
 
+    def run(self, fn: Callable[..., R], tasks: Sequence[Any], on_event: OnEvent = None) -> Iterator[tuple[int, R]]:
+        raise NotImplementedError
+
+    def map_unordered(self, fn: Callable[[T], R], tasks: Sequence[T]) -> Iterator[tuple[int, R]]:
+        return self.run(functools.partial(_call_plain, fn), tasks)
+
     def __enter__(self) -> Any:
         return self
 
@@ -122,9 +210,10 @@ class SerialExecutor(_ExecutorBase):
         self.workers = 1
         self.max_retries = 0
 
-    def map_unordered(self, fn: Callable[[T], R], tasks: Sequence[T]) -> Iterator[tuple[int, R]]:
+    def run(self, fn: Callable[..., R], tasks: Sequence[Any], on_event: OnEvent = None) -> Iterator[tuple[int, R]]:
+        report = on_event or _ignore
         for index, task in enumerate(tasks):
-            yield index, fn(task)
+            yield index, fn(task, report, _never)
 
 
 def _check_counts(workers: int, max_retries: int) -> None:
@@ -134,11 +223,14 @@ def _check_counts(workers: int, max_retries: int) -> None:
         raise ConbotsError(f"--max-retries {max_retries}: expected a whole number >= 0")
 
 
-def _single_thread_worker() -> None:
-    """Initializer of a local worker: one OpenMP/BLAS thread (torch reads the variable when it is
+def _single_thread_worker(events: Any, stop: Any) -> None:
+    """Initializer of a local worker: keep the driver's event queue and stop flag as this process's
+    reporting channel, and use one OpenMP/BLAS thread (torch reads the variable when it is
     imported), so workers do not oversubscribe the CPUs. Tasks that use torch should still set its
-    thread count themselves, as the robustness cells do; torch is not imported here, so a worker
-    that never needs it starts fast."""
+    thread count themselves, as the robustness cells and learner chains do; torch is not imported
+    here, so a worker that never needs it starts fast."""
+    global _channel_report, _channel_should_stop
+    _channel_report, _channel_should_stop = events.put, stop.is_set
     for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ.setdefault(name, "1")
     if "torch" in sys.modules:  # pragma: no cover - only with a fork-like start
@@ -157,12 +249,18 @@ class LocalExecutor(_ExecutorBase):
         self.restarts = 0
         """Pools started again after a worker died (for the caller's summary)."""
         self._pool: concurrent.futures.ProcessPoolExecutor | None = None
+        self._context = multiprocessing.get_context("spawn")
+        self._events: Any = None
+        self._stop: Any = None
 
     def _new_pool(self) -> concurrent.futures.ProcessPoolExecutor:
+        if self._events is None:
+            self._events, self._stop = self._context.Queue(), self._context.Event()
         return concurrent.futures.ProcessPoolExecutor(
             max_workers=self.workers,
-            mp_context=multiprocessing.get_context("spawn"),
+            mp_context=self._context,
             initializer=_single_thread_worker,
+            initargs=(self._events, self._stop),
         )
 
     def _discard_pool(self) -> None:
@@ -180,18 +278,32 @@ class LocalExecutor(_ExecutorBase):
         for process in processes:
             process.join(timeout=5)
 
-    def map_unordered(self, fn: Callable[[T], R], tasks: Sequence[T]) -> Iterator[tuple[int, R]]:
+    def _drain(self, on_event: Report) -> None:
+        """Pass every queued progress event to ``on_event``."""
+        while self._events is not None:
+            try:
+                event = self._events.get_nowait()
+            except (queue_module.Empty, OSError, ValueError):
+                return
+            on_event(event)
+
+    def run(self, fn: Callable[..., R], tasks: Sequence[Any], on_event: OnEvent = None) -> Iterator[tuple[int, R]]:
+        report = on_event or _ignore
         attempts = [0] * len(tasks)
         waiting: deque[int] = deque(range(len(tasks)))
         running: dict[concurrent.futures.Future[Any], int] = {}
+        failure: BaseException | None = None
+        if self._stop is not None:
+            self._stop.clear()
         try:
-            while waiting or running:
+            while running or (waiting and failure is None):
                 if self._pool is None:
                     self._pool = self._new_pool()
-                while waiting and len(running) < self.workers:
+                while waiting and failure is None and len(running) < self.workers:
                     index = waiting.popleft()
-                    running[self._pool.submit(fn, tasks[index])] = index
-                done, _ = concurrent.futures.wait(running, return_when=concurrent.futures.FIRST_COMPLETED)
+                    running[self._pool.submit(_call_reporting, fn, tasks[index])] = index
+                done, _ = concurrent.futures.wait(running, timeout=POLL_SECONDS, return_when=concurrent.futures.FIRST_COMPLETED)
+                self._drain(report)
                 broken = False
                 for future in done:
                     index = running.pop(future)
@@ -201,21 +313,32 @@ class LocalExecutor(_ExecutorBase):
                     elif isinstance(error, BrokenProcessPool):
                         broken = True
                         self._charge(index, attempts, waiting)
-                    else:
-                        raise error
+                    elif failure is None:
+                        failure = error
+                        self._stop.set()
                 if broken:
-                    # every other task in flight dies with the pool: charge and resubmit them too
-                    for future, index in list(running.items()):
-                        if future.done() and future.exception() is None:
-                            yield index, future.result()
-                        else:
-                            self._charge(index, attempts, waiting)
-                    running.clear()
-                    self._discard_pool()
-                    self.restarts += 1
+                    yield from self._recover(running, attempts, waiting)
+            self._drain(report)
+            if failure is not None:
+                raise failure
         finally:
             if running:
+                self._stop.set()
                 self._discard_pool()
+
+    def _recover(
+        self, running: dict[concurrent.futures.Future[Any], int], attempts: list[int], waiting: deque[int]
+    ) -> Iterator[tuple[int, Any]]:
+        """After a pool broke: keep what finished, charge and requeue every other task in flight
+        (it dies with the pool), and drop the pool (a new one is started)."""
+        for future, index in list(running.items()):
+            if future.done() and future.exception() is None:
+                yield index, future.result()
+            else:
+                self._charge(index, attempts, waiting)
+        running.clear()
+        self._discard_pool()
+        self.restarts += 1
 
     def _charge(self, index: int, attempts: list[int], waiting: deque[int]) -> None:
         """Count one failed attempt of task ``index`` (its worker died) and requeue it, or give up."""
@@ -291,16 +414,22 @@ class RayExecutor(_ExecutorBase):
         found.update({"address": self.address, "ray": getattr(self.ray, "__version__", "unknown")})
         return found
 
-    def map_unordered(self, fn: Callable[[T], R], tasks: Sequence[T]) -> Iterator[tuple[int, R]]:
+    def run(self, fn: Callable[..., R], tasks: Sequence[Any], on_event: OnEvent = None) -> Iterator[tuple[int, R]]:
         ray = self.ray
-        remote = ray.remote(num_cpus=self.cpus_per_task, max_retries=self.max_retries, retry_exceptions=False)(fn)
-        refs = {remote.remote(task): index for index, task in enumerate(tasks)}
+        report = on_event or _ignore
+        remote = ray.remote(num_cpus=self.cpus_per_task, max_retries=self.max_retries, retry_exceptions=False)(
+            _call_collecting
+        )
+        refs = {remote.remote(fn, task): index for index, task in enumerate(tasks)}
         try:
             while refs:
                 ready, _ = ray.wait(list(refs), num_returns=1)
                 for ref in ready:
                     index = refs.pop(ref)
-                    yield index, self._get(ref, index)
+                    result, events = self._get(ref, index)
+                    for event in events:
+                        report(event)
+                    yield index, result
         finally:
             for ref in refs:
                 try:
@@ -353,13 +482,29 @@ def make_executor(
     return LocalExecutor(workers=1 if workers is None else workers, max_retries=max_retries)
 
 
+def run_ordered(
+    executor: Executor, fn: Callable[[T, Report, ShouldStop], R], tasks: Sequence[T], on_event: OnEvent = None
+) -> list[R]:
+    """Every ``fn(task, report, should_stop)`` on ``executor``, results in task order (so they do
+    not depend on the executor or its number of workers)."""
+    results: list[Any] = [None] * len(tasks)
+    with closing(executor.run(fn, tasks, on_event)) as finished:
+        for index, result in finished:
+            results[index] = result
+    return results
+
+
 __all__ = [
     "DEFAULT_MAX_RETRIES",
     "EXECUTORS",
+    "Event",
     "Executor",
     "LocalExecutor",
     "RayExecutor",
     "SerialExecutor",
     "import_ray",
     "make_executor",
+    "Report",
+    "ShouldStop",
+    "run_ordered",
 ]

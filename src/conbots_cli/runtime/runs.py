@@ -22,9 +22,6 @@ with a one-line :class:`ConbotsError` naming the first differing field.
 
 from __future__ import annotations
 
-import concurrent.futures
-import multiprocessing
-import queue as queue_module
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +29,7 @@ from typing import Any, TypeVar
 
 from conbots_cli.learners import snapshots
 from conbots_cli.errors import ConbotsError
+from conbots_cli.runtime.executors import Event, Executor, LocalExecutor, Report, SerialExecutor, ShouldStop, run_ordered
 from conbots_cli.runtime.run_folder import FolderMessages, RunFolder, differences, digest, flatten, now_iso
 from conbots_cli.runtime.run_folder import identity as run_folder_identity
 from conbots_cli.runtime.versions import entry_point_version, package_versions
@@ -242,58 +240,8 @@ def chain_work(
 # Running jobs in parallel
 
 
-@dataclass(frozen=True)
-class Event:
-    """A progress report from a job (picklable, sent from worker processes through a queue).
-
-    ``kind`` is one of ``"unit_start"`` (``value``: steps in the unit), ``"steps"`` (``value``:
-    steps done in the unit so far), ``"unit_done"`` (``value``: seconds), ``"chain_done"``,
-    ``"eval_done"`` (``value``: snapshots evaluated, ``text``: the task).
-    """
-
-    kind: str
-    learner: int
-    condition: str
-    unit: int = -1
-    value: float = 0.0
-    text: str = ""
-
-
-Report = Callable[[Event], None]
-ShouldStop = Callable[[], bool]
 Job = TypeVar("Job")
 Result = TypeVar("Result")
-
-_worker_queue: Any = None
-_worker_stop: Any = None
-
-
-def _worker_init(events: Any, stop: Any) -> None:
-    """Initializer of a worker process: keep the event queue and stop flag, use one thread."""
-    global _worker_queue, _worker_stop
-    _worker_queue, _worker_stop = events, stop
-    import torch
-
-    torch.set_num_threads(1)
-
-
-def _worker_call(function: Callable[[Any, Report, ShouldStop], Any], job: Any) -> Any:
-    return function(job, _worker_queue.put, _worker_stop.is_set)
-
-
-def _drain(events: Any, on_event: Report | None, timeout: float) -> None:
-    """Pass every queued event to ``on_event``, waiting up to ``timeout`` s for the first."""
-    try:
-        event = events.get(timeout=timeout)
-    except queue_module.Empty:
-        return
-    while True:
-        if on_event is not None:
-            on_event(event)
-        try:
-            event = events.get_nowait()
-        except queue_module.Empty:
-            return
 
 
 def run_jobs(
@@ -304,56 +252,21 @@ def run_jobs(
 ) -> list[Result]:
     """Run ``function(job, report, should_stop)`` for every job; results in job order.
 
-    ``workers`` ≤ 1 (or a single job) runs in this process; otherwise a ``ProcessPoolExecutor``
-    with the ``spawn`` start method and ``workers`` processes, each with one torch thread.
-    ``function`` must be a module-level function and ``jobs`` picklable. Jobs are independent and
-    seeded from their own identity, so the results do not depend on ``workers``.
+    A thin function over the executor interface (:mod:`conbots_cli.runtime.executors`):
+    ``workers`` ≤ 1 (or a single job) runs in this process (:class:`SerialExecutor`), otherwise a
+    :class:`LocalExecutor` of ``min(workers, len(jobs))`` spawned processes, each with one torch
+    thread. ``function`` must be a module-level function and ``jobs`` picklable. Jobs are
+    independent and seeded from their own identity, so the results do not depend on ``workers``.
 
-    On the first failing job (or Ctrl-C) the stop flag is raised — running jobs finish the game unit
-    they are in and return — jobs not yet started are cancelled, and the error is re-raised.
+    On the first failing job the stop flag is raised — running jobs finish the game unit they are
+    in and return — jobs not yet started are not started, and the error is re-raised; a worker
+    process that died is retried (the executor's rule).
     """
     if workers < 1:
         raise ConbotsError(f"--workers {workers}: expected a whole number >= 1")
-    report: Report = on_event if on_event is not None else (lambda event: None)
-    if workers == 1 or len(jobs) <= 1:
-        return [function(job, report, lambda: False) for job in jobs]
-
-    context = multiprocessing.get_context("spawn")
-    events = context.Queue()
-    stop = context.Event()
-    results: list[Any] = [None] * len(jobs)
-    error: BaseException | None = None
-    pool = concurrent.futures.ProcessPoolExecutor(
-        max_workers=min(workers, len(jobs)), mp_context=context, initializer=_worker_init, initargs=(events, stop)
-    )
-    try:
-        futures = {pool.submit(_worker_call, function, job): index for index, job in enumerate(jobs)}
-        pending = set(futures)
-        while pending:
-            _drain(events, on_event, timeout=0.1)
-            for future in [f for f in pending if f.done()]:
-                pending.discard(future)
-                if future.cancelled():
-                    continue
-                exc = future.exception()
-                if exc is None:
-                    results[futures[future]] = future.result()
-                elif error is None:
-                    error = exc
-                    stop.set()
-                    for other in pending:
-                        other.cancel()
-        _drain(events, on_event, timeout=0.05)
-    except BaseException:
-        stop.set()
-        pool.shutdown(wait=True, cancel_futures=True)
-        raise
-    pool.shutdown(wait=True)
-    if error is not None:
-        if isinstance(error, concurrent.futures.process.BrokenProcessPool):
-            raise ConbotsError(f"a worker process died ({error}); finished work is kept, rerun the command to resume") from None
-        raise error
-    return results
+    executor: Executor = SerialExecutor() if workers == 1 or len(jobs) <= 1 else LocalExecutor(min(workers, len(jobs)))
+    with executor:
+        return run_ordered(executor, function, jobs, on_event)
 
 
 def versions() -> dict[str, str]:
