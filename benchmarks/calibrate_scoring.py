@@ -1,6 +1,6 @@
 """Calibration table of the scoring rules: how reference paths score on FC and on letter shapes.
 
-For every episode set (FC: 50 episodes from ``physics.fc_episode`` at 50 distinct, seeded real
+For every episode set (FC: 50 episodes from ``fc_cursor.fc_episode`` at 50 distinct, seeded real
 offsets; letters: ``conbots_wesl.letters()`` when the WESL plugin is installed or its source is in the
 repository's ``plugins/wesl/src``, otherwise a few synthetic letter-sized curves, and the table
 says so) and every reference path below, the script
@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from conbots_cli.board import physics
+from conbots_cli.tasks import fc_cursor
 from conbots_cli.tasks import scoring
 
 PathMaker = Callable[[np.ndarray, np.random.Generator], np.ndarray]
@@ -45,7 +46,7 @@ def fc_targets(count: int, rng: np.random.Generator) -> list[np.ndarray]:
     """``count`` FC episodes (250, 2) at distinct real offsets drawn from U[0, 10)."""
     offsets = np.unique(rng.uniform(0.0, 10.0, size=count))
     assert offsets.size == count, "offsets must be distinct"
-    return [physics.fc_episode(float(alpha)) for alpha in offsets]
+    return [fc_cursor.fc_episode(float(alpha)) for alpha in offsets]
 
 
 def synthetic_letters() -> dict[str, np.ndarray]:

@@ -18,6 +18,7 @@ from gymnasium.utils.env_checker import check_env
 import conbots_cli
 from conbots_cli.board import envs
 from conbots_cli.board import physics
+from conbots_cli.tasks import fc_cursor
 from conbots_cli.runtime.plugins import PROJECT_NAME
 from conbots_cli.tasks import registry as task_registry
 from conbots_cli.tasks import PluginError, TaskHookSpecs, TaskInfo, TaskRegistry, hookimpl
@@ -26,7 +27,7 @@ TASK = "testfc"
 
 
 class _TestFcPlugin:
-    """FC episodes straight from ``physics.fc_episode``; offsets like the FC plugin's."""
+    """FC episodes straight from ``fc_cursor.fc_episode``; offsets like the FC plugin's."""
 
     @hookimpl
     def conbots_tasks(self):
@@ -41,7 +42,7 @@ class _TestFcPlugin:
         episodes = []
         for _ in range(count):
             alpha = 3.0 if offset == "constant" else float(rng.integers(0, 11)) if offset == "random" else float(offset)
-            episodes.append(physics.fc_episode(alpha))
+            episodes.append(fc_cursor.fc_episode(alpha))
         return episodes
 
 
@@ -54,7 +55,7 @@ def test_registry(monkeypatch):
 
 
 def _fc_target(step: int, alpha: float = 3.0) -> tuple[float, float]:
-    """The reference page's FC formula, written out independently of physics.fc_target."""
+    """The reference page's FC formula, written out independently of fc_cursor.fc_target."""
     phi = step / 30 + alpha
     x = 3 * math.sin(1.8 * phi) + 3.4 * math.sin(1.8 * phi) + 2.5 * math.sin(1.82 * phi) + 4.3 * math.sin(2.34 * phi) + 30
     y = 3 * math.sin(1.1 * phi) + 3.2 * math.sin(3.6 * phi) + 3.8 * math.sin(2.5 * phi) + 4.8 * math.sin(1.48 * phi) + 30
@@ -264,7 +265,7 @@ def test_fc_episode_is_250_steps_and_max_steps_caps_it():
         _, reward, terminated, truncated, info = env.step(env.action_space.sample())
         assert not terminated
         steps += 1
-    assert steps == physics.FC_EPISODE_STEPS
+    assert steps == fc_cursor.FC_EPISODE_STEPS
     capped = envs.LearnerEnv(task=TASK, max_steps=10)
     capped.reset(seed=0)
     results = [capped.step(np.zeros(2, dtype=np.float32))[3] for _ in range(10)]
@@ -365,5 +366,5 @@ def test_real_fc_plugin_if_installed(monkeypatch):
     env = envs.LearnerEnv()  # all defaults: task "fc"
     check_env(env, skip_render_check=True)
     env.reset(seed=0)
-    assert env.episode.shape == (physics.FC_EPISODE_STEPS, 2)
+    assert env.episode.shape == (fc_cursor.FC_EPISODE_STEPS, 2)
 

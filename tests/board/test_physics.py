@@ -131,21 +131,6 @@ def test_reset_puts_the_pair_at_the_centre() -> None:
     assert state.seen_target.tolist() == [[31.0, 30.0]] * 3
 
 
-def test_fc_target_formula_and_episode() -> None:
-    s, alpha = 1, 3.0
-    phi = s / 30 + alpha
-    x = 3 * math.sin(1.8 * phi) + 3.4 * math.sin(1.8 * phi) + 2.5 * math.sin(1.82 * phi) + 4.3 * math.sin(2.34 * phi) + 30
-    y = 3 * math.sin(1.1 * phi) + 3.2 * math.sin(3.6 * phi) + 3.8 * math.sin(2.5 * phi) + 4.8 * math.sin(1.48 * phi) + 30
-    np.testing.assert_allclose(physics.fc_target(1, 3.0), [x, y], atol=1e-12)
-    episode = physics.fc_episode(3.0)
-    assert episode.shape == (250, 2)
-    assert episode[0].tolist() == [31.0, 30.0]
-    np.testing.assert_allclose(episode[1], [round(x, 2), round(y, 2)], atol=1e-12)
-    assert episode.min() >= 4 and episode.max() <= 56
-    batch = physics.fc_target(np.arange(1, 5)[:, None], np.array([0.0, 3.0]))
-    assert batch.shape == (4, 2, 2)
-
-
 def test_normal_noise_distribution() -> None:
     rng = np.random.default_rng(0)
     offsets = physics.noise_offsets("normal", 5.0, rng, 20000)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from conbots_cli.board import physics
+from conbots_cli.tasks import fc_cursor
 from conbots_cli.cli import main
 from conbots_cli.errors import ConbotsError
 from conbots_cli.data.expert import load_expert_dataset
@@ -76,9 +77,9 @@ def test_target_is_the_fc_curve_at_the_calibrated_pace() -> None:
     # some offset α in [0, 10) reproduces the whole target path
     k = np.arange(SAMPLES_PER_TRIAL)
     alphas = np.linspace(0, 10, 100001)
-    first = physics.fc_target(0.0, alphas)
+    first = fc_cursor.fc_target(0.0, alphas)
     alpha = alphas[np.argmin(np.linalg.norm(first - target[0], axis=1))]
-    expected = physics.clip_round_targets(physics.fc_target(k * DEFAULT_MODEL.target_speed, alpha))
+    expected = physics.clip_round_targets(fc_cursor.fc_target(k * DEFAULT_MODEL.target_speed, alpha))
     assert np.abs(expected - target).max() < 0.05
 
 

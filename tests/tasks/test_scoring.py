@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from conbots_cli.board import physics
+from conbots_cli.tasks import fc_cursor
 from conbots_cli.tasks import scoring
 from conbots_cli.tasks import Score
 
@@ -45,7 +45,7 @@ def letter_like() -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def fc_target() -> np.ndarray:
-    return physics.fc_episode(3.0)
+    return fc_cursor.fc_episode(3.0)
 
 
 # ------------------------------------------------------------------ Fréchet

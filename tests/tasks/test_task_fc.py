@@ -10,6 +10,7 @@ import pytest
 
 import conbots_fc
 from conbots_cli.board import physics
+from conbots_cli.tasks import fc_cursor
 from conbots_cli.tasks import PluginError, get_registry
 
 
@@ -19,7 +20,7 @@ def fc():
 
 
 def reference_cursor(steps: np.ndarray, alpha: float) -> np.ndarray:
-    """The reference formula written out independently of physics.fc_target: (len(steps), 2),
+    """The reference formula written out independently of fc_cursor.fc_target: (len(steps), 2),
     clipped to [4, 56] and rounded to 2 decimals."""
     phi = steps / 30.0 + alpha
     x = 3 * np.sin(1.8 * phi) + 3.4 * np.sin(1.8 * phi) + 2.5 * np.sin(1.82 * phi) + 4.3 * np.sin(2.34 * phi) + 30
@@ -42,7 +43,7 @@ def test_constant_offset_episode_matches_the_reference_formula(fc):
 def test_every_strategy_starts_at_the_reset_target(fc):
     for purpose, options in (("train", {"offset": "random"}), ("train", {"offset": 7.25}), ("evaluate", {})):
         for episode in fc.episodes(purpose, count=5, seed=4, options=options):
-            np.testing.assert_array_equal(episode[0], physics.RESET_TARGET)
+            np.testing.assert_array_equal(episode[0], fc_cursor.RESET_TARGET)
 
 
 def test_numeric_offsets_numbers_and_numeric_strings(fc):
@@ -59,11 +60,11 @@ def test_numeric_offsets_numbers_and_numeric_strings(fc):
 def test_constant_is_the_default_and_all_episodes_are_the_same(fc):
     episodes = fc.episodes("train", count=3, seed=5)
     for episode in episodes + fc.episodes("train", count=1, seed=6, options={"offset": "Constant"}):
-        np.testing.assert_array_equal(episode, physics.fc_episode(3.0))
+        np.testing.assert_array_equal(episode, fc_cursor.fc_episode(3.0))
 
 
 def test_random_offsets_are_whole_numbers_0_to_10_drawn_from_the_seed(fc):
-    candidates = {k: physics.fc_episode(float(k)) for k in range(11)}
+    candidates = {k: fc_cursor.fc_episode(float(k)) for k in range(11)}
     episodes = fc.episodes("train", count=120, seed=11, options={"offset": "random"})
     drawn = []
     for episode in episodes:
@@ -118,10 +119,10 @@ def test_evaluation_offsets_are_stratified_over_one_period():
 def test_the_cursor_repeats_after_the_documented_period():
     steps = np.arange(1, 400)
     np.testing.assert_allclose(
-        physics.fc_target(steps, 1.3 + conbots_fc.PERIOD), physics.fc_target(steps, 1.3), atol=1e-9
+        fc_cursor.fc_target(steps, 1.3 + conbots_fc.PERIOD), fc_cursor.fc_target(steps, 1.3), atol=1e-9
     )
     # and not after a tenth of it (the period is not trivially short)
-    assert np.abs(physics.fc_target(steps, 1.3 + conbots_fc.PERIOD / 10) - physics.fc_target(steps, 1.3)).max() > 1
+    assert np.abs(fc_cursor.fc_target(steps, 1.3 + conbots_fc.PERIOD / 10) - fc_cursor.fc_target(steps, 1.3)).max() > 1
 
 
 def test_bad_purpose_is_a_plugin_error():

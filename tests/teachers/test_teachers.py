@@ -13,6 +13,7 @@ import pytest
 
 from conbots_cli.board import envs
 from conbots_cli.board import physics
+from conbots_cli.tasks import fc_cursor
 from conbots_cli.runtime.plugins import PROJECT_NAME
 from conbots_cli.tasks import registry as task_registry
 from conbots_cli.teachers import policies as teachers
@@ -28,7 +29,7 @@ needs_archives = pytest.mark.skipif(not HH_ARCHIVE.is_file(), reason=f"{HH_ARCHI
 
 
 class _TestFcPlugin:
-    """FC episodes with the constant offset, straight from physics.fc_episode."""
+    """FC episodes with the constant offset, straight from fc_cursor.fc_episode."""
 
     @hookimpl
     def conbots_tasks(self):
@@ -36,7 +37,7 @@ class _TestFcPlugin:
 
     @hookimpl
     def conbots_task_episodes(self, task, purpose, count, seed, options):
-        return [physics.fc_episode(3.0) for _ in range(count)] if task == TASK else None
+        return [fc_cursor.fc_episode(3.0) for _ in range(count)] if task == TASK else None
 
 
 @pytest.fixture
@@ -221,7 +222,7 @@ def test_hh_teacher_keeps_itself_near_the_fc_target(test_task):
         distances.append(np.linalg.norm(info["teacher"] - info["target"]))
     mean_distance = float(np.mean(distances))
     print(f"HH teacher: mean distance teacher→target over {len(distances)} FC steps = {mean_distance:.2f}")
-    assert len(distances) == physics.FC_EPISODE_STEPS
+    assert len(distances) == fc_cursor.FC_EPISODE_STEPS
     assert mean_distance < 4.0
     # a motionless teacher at the centre would be much further away on average
     assert mean_distance < 0.5 * float(np.mean(np.linalg.norm(env.episode[1:] - 30.0, axis=1)))

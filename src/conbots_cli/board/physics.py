@@ -5,7 +5,9 @@ Everything here is a pure function on batched arrays: positions, targets, action
 serves a single gymnasium environment (``n = 1``) and a batch of hundreds of evaluation episodes.
 Random draws take an explicit :class:`numpy.random.Generator`.
 
-The rules follow ``docs/dynamics.md`` (the project's copy of the reference dynamics):
+The board knows no task: target episodes come from the task plugins (the FC cursor formula is in
+:mod:`conbots_cli.tasks.fc_cursor`). The rules follow ``docs/dynamics.md`` (the project's copy of
+the reference dynamics):
 
 * teacher Υ and learner Λ are clipped to [3, 57] and rounded to 2 decimals after every update;
   the target Ψ and the learner's noisy view Ψ̃ to [4, 56], rounded to 2 decimals;
@@ -35,9 +37,6 @@ TARGET_LOW, TARGET_HIGH = 4.0, 56.0
 ACTION_LIMIT: float = 2.0
 """Actions of teacher and learner are clipped to [−2, 2] board units per step on each axis."""
 DECIMALS: int = 2
-FC_EPISODE_STEPS: int = 250
-RESET_TARGET: tuple[float, float] = (31.0, 30.0)
-"""Where the FC target stands at reset (before the first step)."""
 
 REACH_RADIUS: float = 1.5
 REACH_BONUS: float = 15.0
@@ -113,44 +112,6 @@ def clip_round_targets(positions: FloatArray) -> FloatArray:
 def clip_actions(actions: FloatArray) -> FloatArray:
     """Clip actions ``(n, 2)`` (board units per step) to the action box [−2, 2]."""
     return np.clip(np.asarray(actions, dtype=np.float64), -ACTION_LIMIT, ACTION_LIMIT)
-
-
-def fc_target(step: NDArray | int, offset: NDArray | float = 3.0) -> FloatArray:
-    """The follow-the-cursor target at step counter ``step`` (1 after the first step).
-
-    ``step`` and ``offset`` broadcast against each other; the result has their broadcast shape
-    plus a trailing axis of 2 (x, y) in board units, *before* clipping to the target range.
-    φ = s/30 + α; x and y are sums of four sines around the centre (30, 30).
-    """
-    phi = np.asarray(step, dtype=np.float64) / 30.0 + np.asarray(offset, dtype=np.float64)
-    x = (
-        3.0 * np.sin(1.8 * phi)
-        + 3.4 * np.sin(1.8 * phi)
-        + 2.5 * np.sin(1.82 * phi)
-        + 4.3 * np.sin(2.34 * phi)
-        + 30.0
-    )
-    y = (
-        3.0 * np.sin(1.1 * phi)
-        + 3.2 * np.sin(3.6 * phi)
-        + 3.8 * np.sin(2.5 * phi)
-        + 4.8 * np.sin(1.48 * phi)
-        + 30.0
-    )
-    return np.stack([x, y], axis=-1)
-
-
-def fc_episode(offset: float = 3.0, steps: int = FC_EPISODE_STEPS) -> FloatArray:
-    """One FC target episode ``(steps, 2)``: row t is the target shown at step t + 1.
-
-    Row 0 is the reset target (31, 30); row t ≥ 1 is Ψ(t) for the given offset, clipped and rounded
-    like every target.
-    """
-    rows = np.empty((steps, 2))
-    rows[0] = RESET_TARGET
-    if steps > 1:
-        rows[1:] = fc_target(np.arange(1, steps), offset)
-    return clip_round_targets(rows)
 
 
 def spring_forces(

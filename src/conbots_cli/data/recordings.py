@@ -46,6 +46,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
 
 from conbots_cli import __version__
 from conbots_cli.board import physics
+from conbots_cli.tasks import fc_cursor
 from conbots_cli.runtime.config import describe_validation_error
 from conbots_cli.errors import ConbotsError
 from conbots_cli.data.expert import ExpertDataset, save_expert_dataset
@@ -95,7 +96,7 @@ COLUMN_ORDER: tuple[str, ...] = (
 )
 """The order in which :func:`write_recording` writes the known columns."""
 
-DEFAULT_STEPS = physics.FC_EPISODE_STEPS
+DEFAULT_STEPS = fc_cursor.FC_EPISODE_STEPS
 MIN_SAMPLES = 10
 """A trial with fewer samples than this is refused: too short to resample meaningfully."""
 RECORDING_SUFFIXES = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}

@@ -8,7 +8,7 @@ machine; they are no substitute for human data.
 The model, per trial (30 s, sampled every 0.12 s: 251 samples, i.e. exactly the 250 steps that
 ``record-import`` resamples to, so the import's interpolation is the identity on this data):
 
-* the target is the follow-the-cursor curve :func:`physics.fc_target` at formula step
+* the target is the follow-the-cursor curve :func:`fc_cursor.fc_target` at formula step
   ``k · target_speed`` (k the sample index) with an offset α drawn uniformly from [0, 10) per
   trial; ``target_speed`` is calibrated so the target moves as fast as in the human recordings
   (≈ 1.2 board units per sample, about 2.4 times the environments' FC pace);
@@ -47,6 +47,7 @@ from numpy.typing import NDArray
 
 from conbots_cli import __version__
 from conbots_cli.board import physics
+from conbots_cli.tasks import fc_cursor
 from conbots_cli.errors import ConbotsError
 from conbots_cli.data.recordings import (
     Calibration,
@@ -59,8 +60,8 @@ from conbots_cli.data.recordings import (
 FloatArray = NDArray[np.float64]
 
 TRIAL_SECONDS = 30.0
-SAMPLES_PER_TRIAL = physics.FC_EPISODE_STEPS + 1
-SAMPLE_PERIOD = TRIAL_SECONDS / physics.FC_EPISODE_STEPS
+SAMPLES_PER_TRIAL = fc_cursor.FC_EPISODE_STEPS + 1
+SAMPLE_PERIOD = TRIAL_SECONDS / fc_cursor.FC_EPISODE_STEPS
 """Seconds between samples (0.12 s): 251 samples span exactly 30 s."""
 SIMULATION_MODALITIES: tuple[str, ...] = ("HH", "LL", "HL", "LH")
 
@@ -194,7 +195,7 @@ def _simulate_batch(
 
     k = np.arange(SAMPLES_PER_TRIAL)
     target = physics.clip_round_targets(
-        physics.fc_target(k[:, None] * model.target_speed, offsets[None, :]).reshape(-1, 2)
+        fc_cursor.fc_target(k[:, None] * model.target_speed, offsets[None, :]).reshape(-1, 2)
     ).reshape(SAMPLES_PER_TRIAL, n, 2)
     seen = physics.apply_noise(target.reshape(-1, 2), visual.reshape(-1, 2)).reshape(SAMPLES_PER_TRIAL, n, 2)
 

@@ -1,8 +1,8 @@
 """Follow-the-cursor (FC): the paper's training and evaluation task, as a conbots task plugin.
 
-The cursor follows the reference formula (``conbots_cli.board.physics.fc_target``): with step counter
+The cursor follows the reference formula (``conbots_cli.tasks.fc_cursor.fc_target``): with step counter
 s and offset α, φ = s/30 + α and x, y are sums of four sines around the board's centre. An episode
-is 250 steps (``conbots_cli.board.physics.fc_episode``): row 0 is the reset target (31, 30), row t ≥ 1
+is 250 steps (``conbots_cli.tasks.fc_cursor.fc_episode``): row 0 is the reset target (31, 30), row t ≥ 1
 the cursor Ψ(t), clipped to [4, 56] and rounded to 2 decimals.
 
 Offsets
@@ -69,7 +69,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from conbots_cli.tasks import PluginError, Score, TaskInfo, hookimpl, score_absolute
-from conbots_cli.board.physics import FC_EPISODE_STEPS, fc_episode
+from conbots_cli.tasks.fc_cursor import FC_EPISODE_STEPS, fc_episode
 
 TASK_NAME = "fc"
 EVALUATION_SIZE = 50
