@@ -14,6 +14,7 @@ from scipy import integrate
 from scipy import stats as sps
 
 from conbots_cli.analysis import stats as st
+from conbots_cli.analysis.hypotheses import hypotheses_report
 from conbots_cli.errors import ConbotsError
 
 # 4 connected and 3 not connected learners, 3 units.
@@ -329,7 +330,7 @@ def test_one_learner_per_group_is_nan_with_note(equal_var: bool) -> None:
         assert math.isnan(res.sd_conn) and math.isnan(res.cohens_d)
         assert res.mean_conn == res.median_conn
         assert any("at least 2 values per group" in n for n in res.notes)
-    report = st.hypotheses_report(CONN[:1], ALONE[:1], threshold=0.7, convergence_unit=1)
+    report = hypotheses_report(CONN[:1], ALONE[:1], threshold=0.7, convergence_unit=1)
     json.dumps(report, allow_nan=False)
 
 
@@ -345,7 +346,7 @@ def test_shape_errors_name_the_shapes() -> None:
     bad = CONN.copy()
     bad[2, 1] = np.nan
     with pytest.raises(ValueError, match="learner 2, unit 2"):
-        st.hypotheses_report(bad, ALONE, threshold=0.5, convergence_unit=1)
+        hypotheses_report(bad, ALONE, threshold=0.5, convergence_unit=1)
     with pytest.raises(ConbotsError):  # also a user-facing error for the CLI
         st.h1_per_unit(CONN, ALONE[:, :2])
 
@@ -378,7 +379,7 @@ def _walk_types(obj: Any) -> None:
 
 
 def test_report_is_plain_json_and_complete() -> None:
-    report = st.hypotheses_report(
+    report = hypotheses_report(
         CONN, ALONE, threshold=0.75, convergence_unit=1, outliers="tukey", task="fc"
     )
     _walk_types(report)
@@ -394,13 +395,13 @@ def test_report_is_plain_json_and_complete() -> None:
     assert back["H4"]["trend_conn"]["p_value"] == "nan"  # 2 units: no residual df
     assert float(back["H4"]["trend_conn"]["p_value"]) != float(back["H4"]["trend_conn"]["p_value"])
     assert len(back["summary"]) == 3 + 3
-    student = st.hypotheses_report(CONN, ALONE, threshold=0.75, convergence_unit=1, equal_var=True)
+    student = hypotheses_report(CONN, ALONE, threshold=0.75, convergence_unit=1, equal_var=True)
     assert student["options"]["test"] == "Student's t-test"
     assert all(r["test"] == "Student's t-test" for r in student["H1"])
 
 
 def test_report_nan_fields_are_strings() -> None:
-    report = st.hypotheses_report(
+    report = hypotheses_report(
         np.ones((3, 3)), np.ones((3, 3)), threshold=0.9, convergence_unit=1
     )
     assert report["H2"]["statistic"] == "nan" and report["H2"]["p_value"] == "nan"
@@ -424,14 +425,14 @@ def test_results_are_frozen_and_deterministic() -> None:
     with pytest.raises(dataclasses.FrozenInstanceError):
         res.statistic = 0.0  # type: ignore[misc]
     assert st.h2_auc(CONN, ALONE) == res
-    a = st.hypotheses_report(CONN, ALONE, threshold=0.75, convergence_unit=1)
-    b = st.hypotheses_report(CONN, ALONE, threshold=0.75, convergence_unit=1)
+    a = hypotheses_report(CONN, ALONE, threshold=0.75, convergence_unit=1)
+    b = hypotheses_report(CONN, ALONE, threshold=0.75, convergence_unit=1)
     assert json.dumps(a) == json.dumps(b)
 
 
 def test_inputs_not_modified_and_lists_accepted() -> None:
     conn, alone = CONN.copy(), ALONE.copy()
-    st.hypotheses_report(conn, alone, threshold=0.75, convergence_unit=1, outliers="tukey")
+    hypotheses_report(conn, alone, threshold=0.75, convergence_unit=1, outliers="tukey")
     np.testing.assert_array_equal(conn, CONN)
     np.testing.assert_array_equal(alone, ALONE)
     res = st.h2_auc(CONN.tolist(), ALONE.tolist())

@@ -45,6 +45,10 @@ __all__ = [
     "H3",
     "H4",
     "H1_TABLES",
+    "H1_TABLE_NUMBERS",
+    "HYPOTHESIS_LINES",
+    "ROBUSTNESS_TABLE_NUMBERS",
+    "table_number",
     "PaperHypothesis",
     "PaperP",
     "PROTOCOL",
@@ -159,6 +163,21 @@ H4: dict[str, PaperHypothesis] = {
         "H4", "wesl", 3.35, 0.036, 0.086, _p_lt(0.05, "0.05"), "convergence at unit 3; μ = mean SD"
     ),
 }
+
+
+#: The paper's H2–H4 lines by hypothesis name (a report prints them beside a run's results).
+HYPOTHESIS_LINES: dict[str, dict[str, PaperHypothesis]] = {"H2": H2, "H3": H3, "H4": H4}
+
+#: The numbers of the paper's tables per task: H1 (Tables 2–3) and robustness (Tables 4–5).
+H1_TABLE_NUMBERS: dict[str, str] = {"fc": "2", "wesl": "3"}
+ROBUSTNESS_TABLE_NUMBERS: dict[str, str] = {"fc": "4", "wesl": "5"}
+
+
+def table_number(hypothesis: str, task: str) -> str | None:
+    """The number of the paper's table of ``hypothesis`` (``"H1"`` or ``"robustness"``) on
+    ``task``, e.g. ``"2"`` for H1 on FC; ``None`` when the paper has none."""
+    numbers = {"H1": H1_TABLE_NUMBERS, "robustness": ROBUSTNESS_TABLE_NUMBERS}.get(hypothesis, {})
+    return numbers.get(task)
 
 
 def _rows(values: list[tuple[float, str, int, float, float]]) -> tuple[RobustnessRow, ...]:

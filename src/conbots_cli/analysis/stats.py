@@ -81,6 +81,8 @@ from scipy import integrate
 from scipy import stats as sps
 
 from conbots_cli.errors import ConbotsError
+from conbots_cli.runtime.jsonsafe import json_float
+from conbots_cli.runtime.text import format_number
 
 OutlierRule = Literal["none", "tukey"]
 Alternative = Literal["greater", "less"]
@@ -104,7 +106,8 @@ __all__ = [
     "h2_auc",
     "h3_first_crossing",
     "h4_variability",
-    "hypotheses_report",
+    "check_outliers",
+    "check_pair",
     "learner_auc",
     "ttest_name",
     "tukey_filter",
@@ -124,27 +127,13 @@ class StatsInputError(ConbotsError, ValueError):
 # results
 
 
-def _json_float(x: float) -> float | str:
-    """A float for JSON: finite values as is, non-finite as ``"nan"``, ``"inf"`` or ``"-inf"``."""
-    x = float(x)
-    if math.isnan(x):
-        return "nan"
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    return x
-
-
 def _json_opt_float(x: float | None) -> float | str | None:
-    return None if x is None else _json_float(x)
+    return None if x is None else json_float(x)
 
 
 def _fmt(x: float, spec: str) -> str:
-    """Format a float for a summary line; non-finite values as ``nan``, ``inf``, ``-inf``."""
-    if math.isnan(x):
-        return "nan"
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    return format(x, spec)
+    """A float for a summary line (:func:`conbots_cli.runtime.text.format_number`)."""
+    return format_number(x, spec)
 
 
 @dataclass(frozen=True)
@@ -206,22 +195,22 @@ class TestResult:
             "label": self.label,
             "test": self.test,
             "alternative": self.alternative,
-            "statistic": _json_float(self.statistic),
-            "df": _json_float(self.df),
-            "p_value": _json_float(self.p_value),
-            "p_one_sided": _json_float(self.p_one_sided),
-            "mean_conn": _json_float(self.mean_conn),
-            "mean_alone": _json_float(self.mean_alone),
-            "median_conn": _json_float(self.median_conn),
-            "median_alone": _json_float(self.median_alone),
-            "sd_conn": _json_float(self.sd_conn),
-            "sd_alone": _json_float(self.sd_alone),
+            "statistic": json_float(self.statistic),
+            "df": json_float(self.df),
+            "p_value": json_float(self.p_value),
+            "p_one_sided": json_float(self.p_one_sided),
+            "mean_conn": json_float(self.mean_conn),
+            "mean_alone": json_float(self.mean_alone),
+            "median_conn": json_float(self.median_conn),
+            "median_alone": json_float(self.median_alone),
+            "sd_conn": json_float(self.sd_conn),
+            "sd_alone": json_float(self.sd_alone),
             "n_conn": int(self.n_conn),
             "n_alone": int(self.n_alone),
-            "mean_diff": _json_float(self.mean_diff),
-            "cohens_d": _json_float(self.cohens_d),
-            "ci_low": _json_float(self.ci_low),
-            "ci_high": _json_float(self.ci_high),
+            "mean_diff": json_float(self.mean_diff),
+            "cohens_d": json_float(self.cohens_d),
+            "ci_low": json_float(self.ci_low),
+            "ci_high": json_float(self.ci_high),
             "confidence": float(self.confidence),
             "outliers": self.outliers,
             "n_dropped_conn": int(self.n_dropped_conn),
@@ -249,6 +238,19 @@ class TestResult:
             line += " [" + "; ".join(self.notes) + "]"
         return line
 
+    # the hypothesis-result protocol (:class:`conbots_cli.analysis.hypotheses.HypothesisResult`)
+    def tests(self) -> tuple[TestResult, ...]:
+        """This test alone."""
+        return (self,)
+
+    def to_json(self) -> dict[str, Any]:
+        """:meth:`to_dict`."""
+        return self.to_dict()
+
+    def summary_lines(self) -> list[str]:
+        """:meth:`summary` as a one-line list."""
+        return [self.summary()]
+
 
 @dataclass(frozen=True)
 class Trend:
@@ -271,12 +273,12 @@ class Trend:
     def to_dict(self) -> dict[str, Any]:
         """A JSON-serialisable dict (non-finite floats as strings)."""
         return {
-            "slope": _json_float(self.slope),
-            "intercept": _json_float(self.intercept),
-            "rvalue": _json_float(self.rvalue),
-            "p_value": _json_float(self.p_value),
-            "p_decreasing": _json_float(self.p_decreasing),
-            "stderr": _json_float(self.stderr),
+            "slope": json_float(self.slope),
+            "intercept": json_float(self.intercept),
+            "rvalue": json_float(self.rvalue),
+            "p_value": json_float(self.p_value),
+            "p_decreasing": json_float(self.p_decreasing),
+            "stderr": json_float(self.stderr),
             "n_units": int(self.n_units),
             "notes": list(self.notes),
         }
@@ -311,8 +313,8 @@ class H4Result:
             "convergence_unit": int(self.convergence_unit),
             "units": [int(u) for u in self.units],
             "ddof": int(self.ddof),
-            "sd_conn": [_json_float(v) for v in self.sd_conn],
-            "sd_alone": [_json_float(v) for v in self.sd_alone],
+            "sd_conn": [json_float(v) for v in self.sd_conn],
+            "sd_alone": [json_float(v) for v in self.sd_alone],
             "test": self.test.to_dict(),
             "trend_conn": self.trend_conn.to_dict(),
             "trend_alone": self.trend_alone.to_dict(),
@@ -331,6 +333,19 @@ class H4Result:
             f"slope−={_fmt(self.trend_alone.slope, '.3g')} (p={_fmt(self.trend_alone.p_value, '.3g')})"
             + (" [" + "; ".join(notes) + "]" if notes else "")
         )
+
+    # the hypothesis-result protocol (:class:`conbots_cli.analysis.hypotheses.HypothesisResult`)
+    def tests(self) -> tuple[TestResult, ...]:
+        """The t-test between the two SD series."""
+        return (self.test,)
+
+    def to_json(self) -> dict[str, Any]:
+        """:meth:`to_dict`."""
+        return self.to_dict()
+
+    def summary_lines(self) -> list[str]:
+        """:meth:`summary` as a one-line list."""
+        return [self.summary()]
 
 
 def _units_text(units: Sequence[int]) -> str:
@@ -373,7 +388,8 @@ def _scores(name: str, x: ArrayLike) -> NDArray[np.float64]:
     return a
 
 
-def _pair(conn: ArrayLike, alone: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def check_pair(conn: ArrayLike, alone: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``conn`` and ``alone`` as finite ``(n_learners, U)`` arrays with the same U."""
     c = _scores("conn", conn)
     a = _scores("alone", alone)
     if c.shape[1] != a.shape[1]:
@@ -394,7 +410,8 @@ def _sample(name: str, x: ArrayLike) -> NDArray[np.float64]:
     return a
 
 
-def _check_outliers(outliers: str) -> str:
+def check_outliers(outliers: str) -> str:
+    """``outliers`` if it names a rule of :data:`OUTLIER_RULES`, else :class:`StatsInputError`."""
     if outliers not in OUTLIER_RULES:
         raise StatsInputError(f"outliers: expected one of {OUTLIER_RULES}, got {outliers!r}")
     return outliers
@@ -524,7 +541,7 @@ def compare(
     """
     if alternative not in ("greater", "less"):
         raise StatsInputError(f"alternative: expected 'greater' or 'less', got {alternative!r}")
-    rule = _check_outliers(outliers)
+    rule = check_outliers(outliers)
     level = _check_confidence(confidence)
     c0 = _sample("conn", conn)
     a0 = _sample("alone", alone)
@@ -626,7 +643,7 @@ def h1_per_unit(
     ``median_alone``) and the p-values (``p_value``). No correction for multiple comparisons is
     applied (the paper applies none).
     """
-    c, a = _pair(conn, alone)
+    c, a = check_pair(conn, alone)
     return [
         compare(
             c[:, j],
@@ -656,7 +673,7 @@ def h2_auc(
     ``U − 1``); the paper's μAUC ≈ 5.0 / 3.0 for 7 FC units and 3.6 / 2.5 for 6 WESL units fit
     this convention.
     """
-    c, a = _pair(conn, alone)
+    c, a = check_pair(conn, alone)
     notes = [] if c.shape[1] >= 2 else ["a single unit has area 0; AUC needs at least 2 units"]
     return compare(
         learner_auc(c),
@@ -688,7 +705,7 @@ def h3_first_crossing(
     as outliers). If every learner in both groups is censored, both groups equal ``U + 1`` and
     there is no difference to test (t and p are nan, with a note).
     """
-    c, a = _pair(conn, alone)
+    c, a = check_pair(conn, alone)
     u = c.shape[1]
     fc, fa = first_crossing(c, threshold), first_crossing(a, threshold)
     cens_c = int(np.count_nonzero(fc == u + 1))
@@ -769,7 +786,7 @@ def h4_variability(
     half of H4: a negative slope; ``Trend.p_decreasing`` is its one-sided p). With fewer than 2
     units after the convergence unit the test and the trends are nan with a note.
     """
-    c, a = _pair(conn, alone)
+    c, a = check_pair(conn, alone)
     u = c.shape[1]
     if isinstance(convergence_unit, bool) or int(convergence_unit) != convergence_unit:
         raise StatsInputError(f"convergence_unit: expected an integer, got {convergence_unit!r}")
@@ -811,62 +828,3 @@ def h4_variability(
         trend_alone=_trend(fu, sd_a),
         notes=tuple(notes),
     )
-
-
-def hypotheses_report(
-    conn: ArrayLike,
-    alone: ArrayLike,
-    *,
-    threshold: float,
-    convergence_unit: int,
-    equal_var: bool = False,
-    outliers: OutlierRule = "none",
-    confidence: float = DEFAULT_CONFIDENCE,
-    task: str | None = None,
-) -> dict[str, Any]:
-    """H1–H4 for one task as one JSON-serialisable dict.
-
-    Keys: ``format`` (``"conbots.hypotheses/1"``), ``task``, ``n_units``, ``n_learners``
-    (``{"conn": …, "alone": …}``), ``options`` (test name, equal_var, outliers, confidence,
-    threshold, convergence_unit), ``conventions`` (one sentence each), ``H1`` (a list, one dict
-    per unit), ``H2``, ``H3`` (:meth:`TestResult.to_dict`), ``H4`` (:meth:`H4Result.to_dict`) and
-    ``summary`` (the one-line summaries). Non-finite floats are the strings ``"nan"``, ``"inf"``,
-    ``"-inf"``; ``json.dumps(report, allow_nan=False)`` always succeeds.
-    """
-    c, a = _pair(conn, alone)
-    _check_outliers(outliers)
-    kw: dict[str, Any] = {"equal_var": equal_var, "outliers": outliers, "confidence": confidence}
-    h1 = h1_per_unit(c, a, **kw)
-    h2 = h2_auc(c, a, **kw)
-    h3 = h3_first_crossing(c, a, threshold, **kw)
-    h4 = h4_variability(c, a, convergence_unit, **kw)
-    return {
-        "format": REPORT_FORMAT,
-        "task": task,
-        "n_units": int(c.shape[1]),
-        "n_learners": {"conn": int(c.shape[0]), "alone": int(a.shape[0])},
-        "options": {
-            "test": ttest_name(equal_var),
-            "equal_var": bool(equal_var),
-            "outliers": outliers,
-            "confidence": float(confidence),
-            "threshold": _json_float(float(threshold)),
-            "convergence_unit": int(convergence_unit),
-        },
-        "conventions": {
-            "difference": "connected minus not connected (t, mean_diff, CI, Cohen's d)",
-            "p_value": "two-sided; p_one_sided is for 'connected better' (alternative)",
-            "cohens_d": "mean difference / pooled sd (ddof 1)",
-            "H1": "per-unit scores, better = higher",
-            "H2": "trapezoid area over units 1..U with spacing 1, better = higher",
-            "H3": "first unit with score > threshold (strict), never = U+1, better = lower",
-            "H4": "sd across learners (ddof 1) at units > convergence_unit, better = lower; "
-            "trend = linregress of sd on unit",
-            "non_finite": "nan/inf written as the strings 'nan', 'inf', '-inf'",
-        },
-        "H1": [r.to_dict() for r in h1],
-        "H2": h2.to_dict(),
-        "H3": h3.to_dict(),
-        "H4": h4.to_dict(),
-        "summary": [r.summary() for r in h1] + [h2.summary(), h3.summary(), h4.summary()],
-    }

@@ -1,0 +1,32 @@
+"""H2: connected learners have a larger area under their score curve."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from conbots_cli.analysis import stats
+from conbots_cli.analysis.hypotheses.protocol import HypothesisOptions, HypothesisResult
+
+
+class H2Auc:
+    """t-test on each learner's trapezoid area over units 1..U (spacing 1; better = higher)."""
+
+    name = "H2"
+    convention = "trapezoid area over units 1..U with spacing 1, better = higher"
+    per_unit = False
+
+    def run(self, conn: NDArray[np.float64], alone: NDArray[np.float64], options: HypothesisOptions) -> stats.TestResult:
+        """:func:`conbots_cli.analysis.stats.h2_auc`."""
+        return stats.h2_auc(conn, alone, **options.test_kwargs())
+
+    def value_text(self, options: HypothesisOptions) -> str:
+        """The per-learner value tested."""
+        return "area under each learner's curve (units 1..U)"
+
+    def details(self, result: HypothesisResult) -> str:
+        """None beyond the generic notes."""
+        return ""
+
+
+HYPOTHESIS = H2Auc()

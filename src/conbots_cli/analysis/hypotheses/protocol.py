@@ -1,0 +1,132 @@
+"""The protocol of a hypothesis: what every entry of the hypothesis registry provides.
+
+A hypothesis compares the two training conditions on one task. Its input is, per condition, a
+score matrix of shape ``(n_learners, n_units)`` (row = learner, column ``j`` = game unit ``j + 1``,
+value = the learner's mean similarity over that unit's evaluation episodes, in ``[0, 1]``):
+``conn`` for the learners connected to the teacher (+), ``alone`` for the others (−), with the same
+number of units. :class:`HypothesisOptions` carries the test settings and the task's own
+parameters (H3 threshold, H4 convergence unit). The result is typed (:class:`HypothesisResult`);
+JSON is made only at the edge (:meth:`HypothesisResult.to_json`).
+
+How the report shows a hypothesis: a ``per_unit`` hypothesis (H1) gets a table with one row per
+game unit (medians, p, t, d, CI of each unit's test); any other gets one row of the
+"H2–H4"-style table built from its first test (:meth:`HypothesisResult.tests`) plus
+:meth:`Hypothesis.details`. Every hypothesis gets a column in the summary table and its
+:meth:`HypothesisResult.summary_lines` in the report's summary code block.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from conbots_cli.analysis.stats import DEFAULT_CONFIDENCE, OutlierRule, TestResult, ttest_name
+from conbots_cli.runtime.jsonsafe import json_float
+
+
+@dataclass(frozen=True)
+class HypothesisOptions:
+    """Settings shared by every hypothesis of one report.
+
+    ``threshold`` is the task's H3 similarity threshold (``[0, 1]``), ``convergence_unit`` its H4
+    game unit (``>= 0``); ``equal_var`` picks Student's t-test over Welch's; ``outliers`` is
+    ``"none"`` or ``"tukey"``; ``confidence`` the level of the confidence intervals.
+    """
+
+    threshold: float
+    convergence_unit: int
+    equal_var: bool = False
+    outliers: OutlierRule = "none"
+    confidence: float = DEFAULT_CONFIDENCE
+
+    @property
+    def test(self) -> str:
+        """The t-test's name (``"Welch's t-test"`` or ``"Student's t-test"``)."""
+        return ttest_name(self.equal_var)
+
+    def test_kwargs(self) -> dict[str, Any]:
+        """The keyword arguments of :func:`conbots_cli.analysis.stats.compare` these options set."""
+        return {"equal_var": self.equal_var, "outliers": self.outliers, "confidence": self.confidence}
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``options`` entry of a hypotheses report."""
+        return {
+            "test": self.test,
+            "equal_var": bool(self.equal_var),
+            "outliers": self.outliers,
+            "confidence": float(self.confidence),
+            "threshold": json_float(float(self.threshold)),
+            "convergence_unit": int(self.convergence_unit),
+        }
+
+
+@runtime_checkable
+class HypothesisResult(Protocol):
+    """What a hypothesis returns (e.g. :class:`~conbots_cli.analysis.stats.TestResult`,
+    :class:`~conbots_cli.analysis.stats.H4Result`, :class:`PerUnitResult`)."""
+
+    def tests(self) -> tuple[TestResult, ...]:
+        """The t-tests behind the verdict: one per unit for a per-unit hypothesis, else the main
+        test first."""
+
+    def to_json(self) -> Any:
+        """Plain JSON (non-finite floats as the strings ``"nan"``, ``"inf"``, ``"-inf"``)."""
+
+    def summary_lines(self) -> list[str]:
+        """One line per test in the paper's style (``"H2: t=6.58, μ+=…"``)."""
+
+
+@runtime_checkable
+class Hypothesis(Protocol):
+    """One entry of the hypothesis registry.
+
+    Attributes:
+        name: Short unique name, the key in report.json and the report's column (``"H2"``).
+        convention: What it tests, in one sentence (value per learner, which direction is better).
+        per_unit: ``True`` when it tests each game unit separately (shown as a per-unit table).
+    """
+
+    name: str
+    convention: str
+    per_unit: bool
+
+    def run(
+        self, conn: NDArray[np.float64], alone: NDArray[np.float64], options: HypothesisOptions
+    ) -> HypothesisResult:
+        """The test on the score matrices ``conn`` and ``alone`` (``(n_learners, n_units)``)."""
+
+    def value_text(self, options: HypothesisOptions) -> str:
+        """The report's "value per learner" column, e.g. ``"area under each learner's curve"``."""
+
+    def details(self, result: HypothesisResult) -> str:
+        """Extra text for the report's row (e.g. H3's censored counts); ``""`` for none."""
+
+
+@dataclass(frozen=True)
+class PerUnitResult:
+    """One t-test per game unit: ``results[j].unit == j + 1``."""
+
+    results: tuple[TestResult, ...]
+
+    def tests(self) -> tuple[TestResult, ...]:
+        """The per-unit tests, in unit order."""
+        return self.results
+
+    def to_json(self) -> list[dict[str, Any]]:
+        """One dict per unit."""
+        return [r.to_dict() for r in self.results]
+
+    def summary_lines(self) -> list[str]:
+        """One summary line per unit."""
+        return [r.summary() for r in self.results]
+
+
+def no_details(result: HypothesisResult) -> str:
+    """``""``: a hypothesis without extra report text."""
+    return ""
+
+
+__all__ = ["Hypothesis", "HypothesisOptions", "HypothesisResult", "PerUnitResult", "no_details"]
