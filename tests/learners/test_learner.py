@@ -13,21 +13,16 @@ import numpy as np
 import pytest
 import torch
 
-from conbots_cli.learners import training as learner_module
-from conbots_cli.learners import snapshots
+from conbots_cli.learners import a2c, snapshots
 from conbots_cli.cli import main
 from conbots_cli.runtime.config import build_config
 from conbots_cli.errors import ConbotsError
-from conbots_cli.learners.training import (
-    A2CConfig,
-    LearnerRunConfig,
-    build_model,
-    derive_seed,
-    make_env,
-    train_run,
-    train_unit,
-    unit_plan,
-)
+from conbots_cli.learners.a2c import A2C_ALGORITHM, A2CConfig, build_model, train_unit
+from conbots_cli.learners.chains import make_env
+from conbots_cli.learners.config import LearnerRunConfig
+from conbots_cli.learners.seeds import derive_seed
+from conbots_cli.learners.training import train_run
+from conbots_cli.learners.units import unit_plan
 from conbots_cli.runtime.runs import RunLayout
 from conbots_cli.teachers.policies import OracleTeacher
 from reference_data import ARCHIVES
@@ -41,7 +36,7 @@ def test_a2c_defaults_are_sb3s():
     defaults = {name: p.default for name, p in inspect.signature(A2C.__init__).parameters.items()}
     for name, value in A2CConfig().model_dump().items():
         assert defaults[name] == value, name
-    model = build_model(LearnerRunConfig(), make_env(LearnerRunConfig(), "connected", OracleTeacher()), 0)
+    model = build_model(A2CConfig(), make_env(LearnerRunConfig(), "connected", OracleTeacher()), 0)
     optimizer = model.policy.optimizer
     assert type(optimizer).__name__ == "RMSprop"
     assert optimizer.defaults["alpha"] == 0.99 and optimizer.defaults["eps"] == 1e-5
@@ -86,16 +81,19 @@ def test_config_validation():
 
 def test_snapshot_holds_policy_and_optimizer_state(tmp_path):
     config = LearnerRunConfig()
-    model = build_model(config, make_env(config, "connected", OracleTeacher()), 7)
-    trained = train_unit(model, 50, 1, 2)
+    learner = A2C_ALGORITHM.build(make_env(config, "connected", OracleTeacher()), config.params, 7)
+    model = learner.model
+    trained = learner.train_unit(50, 1, 2)
     assert trained == 50 and model._n_updates == 10
     stem = tmp_path / "unit-01"
-    snapshots.save_snapshot(model, stem, {"learner": 0, "condition": "connected", "unit": 1, "steps": model.num_timesteps, "updates": model._n_updates})
+    state = learner.state()
+    snapshots.save_snapshot(stem, state, {"learner": 0, "condition": "connected", "unit": 1, "steps": state.card["steps"], "updates": state.card["updates"]})
     card = snapshots.read_card(stem)
     assert card["optimizer"]["class"] == "RMSprop"
     assert any(name.endswith(".square_avg") for name in card["tensors"])
-    fresh = build_model(config, make_env(config, "connected", OracleTeacher()), 99)
-    snapshots.restore_model(fresh, stem)
+    fresh_learner = A2C_ALGORITHM.build(make_env(config, "connected", OracleTeacher()), config.params, 99)
+    fresh = fresh_learner.model
+    fresh_learner.load_state(snapshots.load_state(stem), snapshots.where(stem))
     for (name, a), b in zip(model.policy.state_dict().items(), fresh.policy.state_dict().values()):
         assert torch.equal(a, b), name
     old, new = model.policy.optimizer.state_dict(), fresh.policy.optimizer.state_dict()
@@ -114,7 +112,7 @@ def test_snapshot_holds_policy_and_optimizer_state(tmp_path):
     weights.write_bytes(weights.read_bytes()[:-3] + b"xyz")
     assert not snapshots.is_complete(stem)
     with pytest.raises(ConbotsError, match="does not match the card"):
-        snapshots.restore_model(fresh, stem)
+        snapshots.load_state(stem)
 
 
 TINY = dict(learners=1, units=3, steps_per_unit=50, conditions=("connected",))
@@ -155,18 +153,18 @@ def test_resume_after_an_interruption_is_exact(reference_run, tmp_path, monkeypa
     assert len(expected) == 4  # units 0..3
     run = tmp_path / "run"
     calls = {"n": 0}
-    original = learner_module.train_unit
+    original = a2c.A2CLearner.train_unit
 
-    def crashing(*args, **kwargs):
+    def crashing(self, *args, **kwargs):
         calls["n"] += 1
         if calls["n"] == 2:
             raise KeyboardInterrupt  # killed during unit 2
-        return original(*args, **kwargs)
+        return original(self, *args, **kwargs)
 
-    monkeypatch.setattr(learner_module, "train_unit", crashing)
+    monkeypatch.setattr(a2c.A2CLearner, "train_unit", crashing)
     with pytest.raises(KeyboardInterrupt):
         train_run(run, LearnerRunConfig(**TINY))
-    monkeypatch.setattr(learner_module, "train_unit", original)
+    monkeypatch.setattr(a2c.A2CLearner, "train_unit", original)
     layout = RunLayout(run)
     assert snapshots.is_complete(layout.snapshot_stem(0, "connected", 1))
     assert not layout.snapshot_stem(0, "connected", 2).with_name("unit-02.json").exists()

@@ -1,0 +1,232 @@
+"""Chains of game units: the work list of a learner run and the training of one chain.
+
+One *chain* is one learner (a seed) in one condition: ``connected`` (the teacher's spring acts on
+the pair) or ``alone`` (no forces; the teacher still moves and the learner still sees it). A chain
+builds its learner with the run's algorithm (:mod:`conbots_cli.learners.registry`) in
+:class:`~conbots_cli.board.envs.LearnerEnv`, trains it for ``units`` game units of
+``steps_per_unit`` steps, and saves a snapshot after every unit (and, by default, of the untrained
+learner as unit 0).
+
+Resuming is by files: a (learner, condition, unit) is finished when its snapshot is complete and
+carries the run's config digest (:func:`snapshot_matches`); a chain resumes from the last snapshot
+of its unbroken run of complete snapshots. Every unit reseeds every generator from its own derived
+seeds (:mod:`conbots_cli.learners.seeds`) and nothing else carries over between units but the
+learner's state, which is exactly what a snapshot holds, so resuming gives bit for bit what an
+uninterrupted run gives, whatever the number of worker processes.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from conbots_cli.board.envs import LearnerEnv
+from conbots_cli.errors import ConbotsError
+from conbots_cli.learners import snapshots
+from conbots_cli.learners.config import LearnerRunConfig
+from conbots_cli.learners.protocol import Learner
+from conbots_cli.learners.seeds import derive_seed, torch_threads
+from conbots_cli.runtime import runs
+from conbots_cli.teachers.policies import resolve_teacher
+
+PROGRESS_EVERY = 250
+"""Steps between two progress reports of a training unit."""
+
+
+# --------------------------------------------------------------------------------------------
+# The work list
+
+
+@dataclass(frozen=True)
+class ChainWork:
+    """What is left to do for one (learner, condition) chain of game units.
+
+    ``first_unit``..``last_unit`` are the units to produce (none when ``first_unit > last_unit``);
+    ``resume_from`` is the unit whose snapshot the chain continues from, or ``None`` to start from
+    a freshly initialised learner.
+    """
+
+    learner: int
+    condition: str
+    first_unit: int
+    last_unit: int
+    resume_from: int | None
+
+    @property
+    def done(self) -> bool:
+        return self.first_unit > self.last_unit
+
+    @property
+    def pending_units(self) -> int:
+        return max(0, self.last_unit - self.first_unit + 1)
+
+
+def iter_chains(learners: int, conditions: Iterable[str]) -> list[tuple[int, str]]:
+    """All (learner, condition) pairs in the run's canonical order."""
+    return [(learner, condition) for learner in range(learners) for condition in conditions]
+
+
+def snapshot_matches(layout: runs.RunLayout, learner: int, condition: str, unit: int, digest: str) -> bool:
+    """Whether the snapshot of (learner, condition, unit) is complete and belongs to a run with the
+    config digest ``digest``."""
+    try:
+        card = snapshots.read_card(layout.snapshot_stem(learner, condition, unit))
+    except ConbotsError:
+        return False
+    return (
+        card.get("unit") == unit
+        and card.get("learner") == learner
+        and card.get("condition") == condition
+        and card.get("config_digest") == digest
+    )
+
+
+def chain_work(
+    layout: runs.RunLayout, learners: int, conditions: Sequence[str], units: int, first_unit: int, digest: str
+) -> list[ChainWork]:
+    """The work list: one :class:`ChainWork` per (learner, condition), in (learner, condition) order.
+
+    A chain resumes after the longest run of complete snapshots ``first_unit``, ``first_unit`` + 1, …
+    (``first_unit`` is 0 when the untrained learner is saved, else 1); later snapshots after a gap
+    are recomputed (they come out identical: every unit is seeded from its own derived seeds).
+    """
+    work = []
+    for learner, condition in iter_chains(learners, conditions):
+        last_complete = None
+        for unit in range(first_unit, units + 1):
+            if not snapshot_matches(layout, learner, condition, unit, digest):
+                break
+            last_complete = unit
+        start = first_unit if last_complete is None else last_complete + 1
+        work.append(ChainWork(learner, condition, start, units, last_complete))
+    return work
+
+
+# --------------------------------------------------------------------------------------------
+# Training one chain
+
+
+def make_env(config: LearnerRunConfig, condition: str, teacher: Any) -> LearnerEnv:
+    """The :class:`~conbots_cli.board.envs.LearnerEnv` of ``condition`` with ``teacher`` attached."""
+    env = config.env
+    try:
+        return LearnerEnv(
+            task=env.task,
+            modality=env.coupling.modality,
+            stiffness=env.coupling.stiffness,
+            connected=condition == "connected",
+            noise=env.noise.kind,
+            noise_level=env.noise.level,
+            step_scale=env.step_scale,
+            offset=env.offset,
+            teacher=teacher,
+        )
+    except ValueError as exc:
+        raise ConbotsError(f"learner environment: {exc}") from None
+
+
+def build_learner(config: LearnerRunConfig, condition: str, teacher: Any, init_seed: int) -> Learner:
+    """A fresh learner of the run's algorithm in the environment of ``condition``."""
+    return config.algorithm.build(make_env(config, condition, teacher), config.params, init_seed)
+
+
+@dataclass(frozen=True)
+class ChainJob:
+    """One (learner, condition) chain to (continue to) train; picklable for worker processes."""
+
+    run_dir: str
+    config: dict[str, Any]
+    teacher_spec: str
+    learner: int
+    condition: str
+    first_unit: int
+    last_unit: int
+    resume_from: int | None
+
+
+@dataclass
+class ChainResult:
+    """What a chain job did: the units it saved and their training seconds."""
+
+    learner: int
+    condition: str
+    units: list[int] = field(default_factory=list)
+    seconds: list[float] = field(default_factory=list)
+
+
+def _save_unit(job: ChainJob, learner: Learner, unit: int, unit_steps: int, seconds: float, seeds: dict[str, int]) -> None:
+    """Write the snapshot of ``learner`` after ``unit`` with the run's card fields."""
+    config = LearnerRunConfig.model_validate(job.config)
+    state = learner.state()
+    init_seed = derive_seed(config.seed, job.learner, job.condition, 0, "init", config.paired_seeds)
+    card = {
+        "learner": job.learner,
+        "condition": job.condition,
+        "unit": unit,
+        "steps": int(state.card.get("steps", learner.steps)),
+        "unit_steps": unit_steps,
+        "updates": int(state.card.get("updates", 0)),
+        "seeds": {"run": config.seed, "init": init_seed, **seeds},
+        "timings": {"train_seconds": round(seconds, 3), "saved": runs.now_iso()},
+        "config_digest": runs.config_digest(job.config),
+    }
+    snapshots.save_snapshot(runs.RunLayout(Path(job.run_dir)).snapshot_stem(job.learner, job.condition, unit), state, card)
+
+
+def train_chain(job: ChainJob, report: runs.Report, should_stop: runs.ShouldStop) -> ChainResult:
+    """Train one chain from ``job.first_unit`` to ``job.last_unit``, saving a snapshot per unit.
+
+    Stops early (after a whole unit) when ``should_stop()`` turns true. Runs with one torch thread.
+    """
+    config = LearnerRunConfig.model_validate(job.config)
+    layout = runs.RunLayout(Path(job.run_dir))
+    result = ChainResult(job.learner, job.condition)
+
+    def seed(unit: int, purpose: str) -> int:
+        return derive_seed(config.seed, job.learner, job.condition, unit, purpose, config.paired_seeds)
+
+    with torch_threads(1):
+        learner = build_learner(config, job.condition, resolve_teacher(job.teacher_spec), seed(0, "init"))
+        if job.resume_from is not None:
+            stem = layout.snapshot_stem(job.learner, job.condition, job.resume_from)
+            learner.load_state(snapshots.load_state(stem), snapshots.where(stem))
+        for unit in range(job.first_unit, job.last_unit + 1):
+            if should_stop():
+                break
+            if unit == 0:
+                _save_unit(job, learner, 0, 0, 0.0, {})
+            else:
+                seeds = {"torch": seed(unit, "torch"), "env": seed(unit, "env")}
+                report(runs.Event("unit_start", job.learner, job.condition, unit, float(config.steps_per_unit)))
+
+                def progress(done: int, unit: int = unit) -> None:
+                    if done % PROGRESS_EVERY == 0:
+                        report(runs.Event("steps", job.learner, job.condition, unit, float(done)))
+
+                started = time.perf_counter()
+                trained = learner.train_unit(config.steps_per_unit, seeds["torch"], seeds["env"], progress)
+                seconds = time.perf_counter() - started
+                _save_unit(job, learner, unit, trained, seconds, seeds)
+                result.seconds.append(seconds)
+            result.units.append(unit)
+            report(runs.Event("unit_done", job.learner, job.condition, unit, result.seconds[-1] if unit else 0.0))
+        learner.close()
+    report(runs.Event("chain_done", job.learner, job.condition))
+    return result
+
+
+__all__ = [
+    "ChainJob",
+    "ChainResult",
+    "ChainWork",
+    "PROGRESS_EVERY",
+    "build_learner",
+    "chain_work",
+    "iter_chains",
+    "make_env",
+    "snapshot_matches",
+    "train_chain",
+]

@@ -1,0 +1,163 @@
+"""The config of a learner run (``conbots train-learner``; file keys = the field names).
+
+The learner algorithm is ``algo`` (default ``"a2c"``, the paper's SB3-default A2C; any name of the
+registry, :mod:`conbots_cli.learners.registry`). Its hyper-parameters are a table named after it,
+rl-zoo3 style::
+
+    algo = "a2c"
+    [a2c]
+    learning_rate = 7e-4
+
+A file may hold tables for several algorithms (each is checked against its algorithm's
+hyper-parameter model); only the chosen algorithm's table, with every default filled in, is part of
+the run (:meth:`LearnerRunConfig.to_data`, the manifest and the config digest). ``algo`` is left out
+of that data when it is the default, so runs made before the field existed keep their digest and
+resume.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import BaseModel, Field, PrivateAttr, field_validator, model_validator
+
+from conbots_cli.board.config import CONDITIONS, ConditionName, EnvConfig
+from conbots_cli.errors import ConbotsError
+from conbots_cli.learners.a2c import A2CConfig
+from conbots_cli.learners.protocol import LearnerAlgorithm
+from conbots_cli.learners.registry import BUILTIN_ALGORITHMS, DEFAULT_ALGORITHM, algorithms, get_algorithm
+from conbots_cli.runtime.config import StrictModel
+
+
+class LearnerRunConfig(StrictModel):
+    """Everything that defines a ``conbots train-learner`` run (module docstring).
+
+    ``env`` is the board (task, coupling, noise, step scale, offset); its ``connected`` field is not
+    used — the ``conditions`` decide. ``teacher`` is ``"oracle"``, a published archive ``.zip`` or
+    a project teacher directory. ``hyperparameters`` holds the per-algorithm tables by algorithm
+    name (a file writes them as top-level tables, ``[a2c]``).
+    """
+
+    env: EnvConfig = Field(default_factory=EnvConfig)
+    teacher: str = "oracle"
+    learners: int = Field(10, ge=1, le=10_000)
+    units: int = Field(7, ge=1, le=10_000)
+    steps_per_unit: int = Field(1500, ge=1)
+    conditions: tuple[ConditionName, ...] = CONDITIONS
+    seed: int = Field(0, ge=0)
+    save_untrained: bool = Field(True, description="save the untrained learner as unit 0")
+    paired_seeds: bool = Field(True, description="learner i shares its seeds across conditions")
+    algo: str = Field(DEFAULT_ALGORITHM, description="the learner algorithm (conbots_cli.learners.registry)")
+    hyperparameters: dict[str, dict[str, Any]] = Field(default_factory=dict)
+    _params: BaseModel | None = PrivateAttr(default=None)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _collect_tables(cls, data: Any) -> Any:
+        """Move top-level tables named after an algorithm (``a2c = {...}``) into ``hyperparameters``."""
+        if not isinstance(data, dict):
+            return data
+        unknown = [key for key in data if key not in cls.model_fields]
+        names = set(algorithms()) if any(key not in BUILTIN_ALGORITHMS for key in unknown) else set(BUILTIN_ALGORITHMS)
+        tables = {key: value for key, value in data.items() if key in names}
+        if not tables:
+            return data
+        rest = {key: value for key, value in data.items() if key not in names}
+        merged = dict(rest.get("hyperparameters") or {})
+        for name, table in tables.items():
+            merged[name] = table.model_dump(mode="json") if isinstance(table, BaseModel) else table
+        return {**rest, "hyperparameters": merged}
+
+    @field_validator("conditions", mode="before")
+    @classmethod
+    def _split_conditions(cls, value: Any) -> Any:
+        if isinstance(value, str):
+            value = [part.strip() for part in value.split(",") if part.strip()]
+        return value
+
+    @field_validator("conditions")
+    @classmethod
+    def _distinct_conditions(cls, value: tuple[str, ...]) -> tuple[str, ...]:
+        if not value:
+            raise ValueError("expected at least one of connected, alone")
+        if len(set(value)) != len(value):
+            raise ValueError(f"{', '.join(value)}: a condition is listed twice")
+        return tuple(condition for condition in CONDITIONS if condition in value)
+
+    @field_validator("teacher")
+    @classmethod
+    def _teacher_given(cls, value: str) -> str:
+        if not value.strip():
+            raise ValueError("expected 'oracle', a teacher archive .zip or a teacher directory")
+        return value.strip()
+
+    @field_validator("algo")
+    @classmethod
+    def _known_algorithm(cls, value: str) -> str:
+        try:
+            return get_algorithm(value.strip()).name
+        except ConbotsError as exc:
+            raise ValueError(str(exc)) from None
+
+    @model_validator(mode="after")
+    def _check(self) -> LearnerRunConfig:
+        if "connected" in self.env.model_fields_set:
+            raise ValueError("env.connected is not used by learner runs: set conditions (connected, alone) instead")
+        if self.env.noise.level is None:  # explicit in the manifest: "16" and the default are one config
+            self.env.noise.level = self.env.noise.effective_level
+        tables: dict[str, dict[str, Any]] = {}
+        for name, table in {self.algo: {}, **self.hyperparameters}.items():
+            try:
+                algorithm = get_algorithm(name)
+            except ConbotsError:
+                raise ValueError(f"hyperparameters.{name}: no learner algorithm of that name") from None
+            model = algorithm.hyperparameters.model_validate(table or {})
+            tables[name] = model.model_dump(mode="json")
+            if name == self.algo:
+                self._params = model
+        if tables != self.hyperparameters:
+            object.__setattr__(self, "hyperparameters", tables)  # normalised, without re-validating
+        return self
+
+    def to_data(self) -> dict[str, Any]:
+        """The config as plain JSON data (for the manifest): without the unused ``env.connected``,
+        with the chosen algorithm's table only, as a top-level key named after it, and ``algo``
+        only when it is not the default (module docstring)."""
+        data = self.model_dump(mode="json", exclude={"env": {"connected"}, "algo": True, "hyperparameters": True})
+        if self.algo != DEFAULT_ALGORITHM:
+            data["algo"] = self.algo
+        data[self.algo] = dict(self.hyperparameters[self.algo])
+        return data
+
+    @property
+    def algorithm(self) -> LearnerAlgorithm:
+        """The learner algorithm of the run."""
+        return get_algorithm(self.algo)
+
+    @property
+    def params(self) -> BaseModel:
+        """The chosen algorithm's hyper-parameters (its pydantic model, defaults filled in)."""
+        assert self._params is not None  # set by the validator
+        return self._params
+
+    @property
+    def a2c(self) -> A2CConfig:
+        """The A2C table (defaults when the file has none): what runs written before ``algo``
+        existed read."""
+        return A2CConfig.model_validate(self.hyperparameters.get("a2c", {}))
+
+    @property
+    def first_unit(self) -> int:
+        """The first unit with a snapshot: 0 (the untrained learner) or 1."""
+        return 0 if self.save_untrained else 1
+
+    @property
+    def modality_label(self) -> str:
+        """The coupling as written in tables: the modality, or ``k=(teacher,learner)``."""
+        coupling = self.env.coupling
+        if coupling.stiffness is not None:
+            return f"k=({coupling.stiffness[0]:g},{coupling.stiffness[1]:g})"
+        return coupling.modality
+
+
+__all__ = ["LearnerRunConfig"]

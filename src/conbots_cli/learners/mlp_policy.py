@@ -1,0 +1,117 @@
+"""The deterministic actor of SB3 ``MlpPolicy`` learners, batched over P learners, in numpy.
+
+Deterministic actions are the policy's mean action clipped to [−2, 2], as SB3's
+``predict(deterministic=True)``. :class:`MeanPolicy` computes it from snapshot actor weights in
+numpy float64 and rounds the mean to float32 (SB3's action dtype) before clipping. This makes the
+action of one observation independent of the batch it is computed in — torch's float32 matrix
+products are not: a row computed alone or among 50 may differ in the last bit, and a last-bit
+difference occasionally flips the board's rounding to 2 decimals. The result differs from SB3's
+float32 forward pass by at most a few float32 ulps (< 1e-5 board units; tested).
+
+Shared by the SB3 actor-critic algorithms (A2C today) as their
+:class:`~conbots_cli.learners.protocol.BatchPolicy`.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from conbots_cli.board import physics
+
+FloatArray = NDArray[np.float64]
+_POLICY_LAYER = re.compile(r"^mlp_extractor\.policy_net\.(\d+)\.weight$")
+ArrayLikeObs = Any
+"""Observations: an array-like of shape ``(P, n, 6)``, ``(n, 6)`` or ``(6,)``."""
+
+
+class MeanPolicy:
+    """P stacked deterministic actors of SB3 ``MlpPolicy`` snapshots (module docstring).
+
+    Layers ``weights[i]`` ``(P, out, in)`` and ``biases[i]`` ``(P, out)`` (torch's orientation),
+    tanh between layers, no activation after the last (the action mean). :meth:`act` maps
+    observations ``(P, n, 6)`` to actions ``(P, n, 2)`` in board units per step.
+    """
+
+    def __init__(self, weights: Sequence[np.ndarray], biases: Sequence[np.ndarray]) -> None:
+        if not weights or len(weights) != len(biases):
+            raise ValueError("MeanPolicy: expected as many bias vectors as weight matrices (at least one)")
+        self.weights = [np.asarray(w, dtype=np.float64) for w in weights]
+        self.biases = [np.asarray(b, dtype=np.float64) for b in biases]
+        count = self.weights[0].shape[0]
+        width = 6
+        for index, (w, b) in enumerate(zip(self.weights, self.biases)):
+            if w.ndim != 3 or w.shape[0] != count or w.shape[2] != width or b.shape != (count, w.shape[1]):
+                raise ValueError(f"MeanPolicy layer {index}: weight {w.shape}, bias {b.shape} do not chain")
+            width = w.shape[1]
+        if width != 2:
+            raise ValueError(f"MeanPolicy: the last layer gives {width} numbers, expected 2 (an action)")
+        # (P, in, out) copies so that the forward pass is x @ W + b
+        self._w = [np.ascontiguousarray(w.transpose(0, 2, 1)) for w in self.weights]
+        self._b = [b[:, None, :] for b in self.biases]
+
+    @property
+    def count(self) -> int:
+        """P, the number of stacked policies."""
+        return self.weights[0].shape[0]
+
+    @classmethod
+    def from_state_dicts(cls, states: Sequence[Mapping[str, np.ndarray]]) -> MeanPolicy:
+        """Stack the actors of SB3 ``ActorCriticPolicy`` state dicts (``mlp_extractor.policy_net.
+        <i>.weight/bias`` in order, then ``action_net.weight/bias``); ``ValueError`` naming a
+        missing tensor."""
+        if not states:
+            raise ValueError("MeanPolicy: no policies given")
+        layer_names: list[str] | None = None
+        weights: list[list[np.ndarray]] = []
+        biases: list[list[np.ndarray]] = []
+        for state in states:
+            hidden = sorted((int(m.group(1)), key[: -len(".weight")]) for key in state if (m := _POLICY_LAYER.match(key)))
+            names = [name for _, name in hidden] + ["action_net"]
+            if layer_names is None:
+                layer_names = names
+                weights = [[] for _ in names]
+                biases = [[] for _ in names]
+            elif names != layer_names:
+                raise ValueError("MeanPolicy: the snapshots have different policy networks")
+            for index, name in enumerate(names):
+                for kind, store in (("weight", weights), ("bias", biases)):
+                    key = f"{name}.{kind}"
+                    if key not in state:
+                        raise ValueError(f"policy tensor {key!r} is missing")
+                    store[index].append(np.asarray(state[key]))
+        return cls([np.stack(layer) for layer in weights], [np.stack(layer) for layer in biases])
+
+    def act(self, observations: ArrayLikeObs) -> FloatArray:
+        """Deterministic actions for observations ``(P, n, 6)`` → ``(P, n, 2)`` (float64 holding
+        float32 values, within [−2, 2]). With P = 1, ``(n, 6)`` → ``(n, 2)`` and ``(6,)`` → ``(2,)``
+        are accepted too."""
+        x = np.asarray(observations, dtype=np.float64)
+        shape = x.shape
+        if x.ndim == 1:
+            x = x[None, None, :]
+        elif x.ndim == 2:
+            x = x[None, :, :]
+        if x.ndim != 3 or x.shape[0] != self.count or x.shape[2] != 6:
+            raise ValueError(f"observations of shape {shape}: expected ({self.count}, n, 6)")
+        last = len(self._w) - 1
+        for index, (w, b) in enumerate(zip(self._w, self._b)):
+            x = np.matmul(x, w) + b
+            if index < last:
+                x = np.tanh(x)
+        actions = physics.clip_actions(x.astype(np.float32).astype(np.float64))
+        if len(shape) == 1:
+            return actions[0, 0]
+        if len(shape) == 2:
+            return actions[0]
+        return actions
+
+    def __call__(self, observation: ArrayLikeObs) -> FloatArray:
+        return self.act(observation)
+
+
+__all__ = ["MeanPolicy"]
