@@ -17,20 +17,18 @@ from conbots_cli.tasks import get_task
 from conbots_cli.cli import main
 from conbots_cli.board.config import NoiseConfig
 from conbots_cli.board.envs import LearnerEnv, draw_episode
-from conbots_cli.evaluation.evaluate import (
-    SCORE_COLUMNS,
-    EvaluationSettings,
-    MeanPolicy,
-    episode_seed,
-    evaluate_run,
-    evaluation_set,
-    rollout_episodes,
-    sequential_paths,
-)
-from conbots_cli.learners.training import LearnerRunConfig, build_model, make_env, train_run
+from conbots_cli.evaluation.episodes import EvaluationSettings, episode_seed, evaluation_set
+from conbots_cli.evaluation.rollout import rollout_episodes, sequential_paths
+from conbots_cli.evaluation.run_evaluation import evaluate_run
+from conbots_cli.evaluation.scores import SCORE_COLUMNS
+from conbots_cli.learners.a2c import build_model
+from conbots_cli.learners.chains import make_env
+from conbots_cli.learners.config import LearnerRunConfig
+from conbots_cli.learners.mlp_policy import MeanPolicy
+from conbots_cli.learners.training import train_run
 from conbots_cli.runtime.runs import RunLayout
 from conbots_cli.learners.snapshots import read_card
-from conbots_cli.teachers.policies import OracleTeacher, load_archive_teacher
+from conbots_cli.teachers import OracleTeacher, load_archive_teacher
 from reference_data import ARCHIVES
 
 HH = ARCHIVES / "HH_teacher.zip"
@@ -40,7 +38,7 @@ def perturbed_model(seed: int, scale: float = 0.3):
     """An SB3 A2C model whose actor weights were moved away from the initialisation, so that its
     mean actions are neither zero nor saturated."""
     config = LearnerRunConfig()
-    model = build_model(config, make_env(config, "connected", OracleTeacher()), seed)
+    model = build_model(config.a2c, make_env(config, "connected", OracleTeacher()), seed)
     generator = torch.Generator().manual_seed(seed)
     with torch.no_grad():
         for parameter in model.policy.parameters():

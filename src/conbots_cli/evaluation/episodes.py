@@ -1,0 +1,140 @@
+"""The evaluation sets: a task's evaluation episodes and the learner's noise, the same for every
+snapshot (common random numbers), and the settings that define them.
+
+Episode e of task k gets the seed :func:`episode_seed` (evaluation seed, k, e); its visual noise is
+drawn from that seed exactly as the environment draws it at reset
+(:func:`conbots_cli.board.envs.draw_episode`). Every snapshot, unit and condition therefore plays the
+same episodes through the same noise, so differences between them are not noise-draw luck.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import Field, ValidationError
+
+from conbots_cli.board.config import NoiseConfig
+from conbots_cli.board.envs import draw_episode
+from conbots_cli.errors import ConbotsError
+from conbots_cli.evaluation.parts import read_part, write_part
+from conbots_cli.runtime.config import StrictModel, describe_validation_error
+from conbots_cli.tasks import Task
+
+FloatArray = NDArray[np.float64]
+Coupling = Literal["teacher", "none"]
+COUPLINGS: tuple[str, ...] = ("teacher", "none")
+EPISODES_FILE = "episodes.npz"
+
+
+class EvaluationSettings(StrictModel):
+    """One evaluation of a run: a task under a coupling, its episodes and the learner's noise."""
+
+    task: str
+    plugin: str
+    coupling: Coupling = "teacher"
+    episodes: int = Field(ge=1)
+    noise: NoiseConfig
+    seed: int = Field(0, ge=0, description="evaluation seed: the episode set and its noise")
+
+    def digest(self) -> str:
+        """SHA-256 of the settings' canonical JSON (recorded in every result part)."""
+        text = json.dumps(self.model_dump(mode="json"), sort_keys=True)
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def task_code(name: str) -> int:
+    """A stable 32-bit number for a task name (first 4 bytes of its SHA-256)."""
+    return int.from_bytes(hashlib.sha256(name.encode("utf-8")).digest()[:4], "little")
+
+
+def episode_seed(evaluation_seed: int, task: str, index: int) -> int:
+    """The seed of evaluation episode ``index`` of ``task``: shared by every snapshot and condition."""
+    sequence = np.random.SeedSequence(int(evaluation_seed), spawn_key=(task_code(task), int(index)))
+    return int(sequence.generate_state(1, np.uint32)[0])
+
+
+@dataclass(frozen=True)
+class EvaluationSet:
+    """The episodes of one evaluation: target rows and noise offsets, each ``(T_e, 2)``, and seeds."""
+
+    episodes: list[FloatArray]
+    offsets: list[FloatArray]
+    seeds: list[int]
+
+
+def evaluation_set(task: Task, settings: EvaluationSettings, offset: str | float) -> EvaluationSet:
+    """The task's evaluation episodes and, per episode, its noise drawn from :func:`episode_seed`
+    in the environment's reset order (:func:`conbots_cli.board.envs.draw_episode`)."""
+    targets = task.episodes("evaluate", settings.episodes, settings.seed, {"offset": offset})
+    episodes, offsets, seeds = [], [], []
+    for index, target in enumerate(targets):
+        seed = episode_seed(settings.seed, task.name, index)
+        episode, noise = draw_episode(
+            np.random.default_rng(seed), task, offset, settings.noise.kind, settings.noise.effective_level, target=target
+        )
+        episodes.append(episode)
+        offsets.append(noise)
+        seeds.append(seed)
+    return EvaluationSet(episodes, offsets, seeds)
+
+
+def save_episodes(directory: Path, evaluation: EvaluationSet) -> None:
+    """Write an evaluation's episodes, noise offsets and seeds to ``directory/episodes.npz``."""
+    lengths = np.asarray([len(episode) for episode in evaluation.episodes], dtype=np.int64)
+    write_part(
+        directory / EPISODES_FILE,
+        {
+            "lengths": lengths,
+            "targets": np.concatenate(evaluation.episodes),
+            "offsets": np.concatenate(evaluation.offsets),
+            "seeds": np.asarray(evaluation.seeds, dtype=np.int64),
+        },
+    )
+
+
+def load_episodes(directory: Path) -> EvaluationSet:
+    """Read back :func:`save_episodes`; :class:`ConbotsError` naming the file when unreadable."""
+    path = directory / EPISODES_FILE
+    data = read_part(path)
+    if data is None or not {"lengths", "targets", "offsets", "seeds"} <= set(data):
+        raise ConbotsError(f"{path}: missing or unreadable; rerun conbots evaluate with --force")
+    bounds = np.concatenate([[0], np.cumsum(data["lengths"])])
+    episodes = [data["targets"][a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+    offsets = [data["offsets"][a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+    return EvaluationSet(episodes, offsets, [int(seed) for seed in data["seeds"]])
+
+
+def evaluation_noise(run_noise: NoiseConfig, kind: str | None, level: float | None) -> NoiseConfig:
+    """The learner's noise while evaluated: the run's, or ``kind`` (at ``level``, default the
+    kind's default level), or the run's kind at ``level``; the level is always made explicit."""
+    try:
+        if kind is not None:
+            chosen = NoiseConfig(kind=kind, level=level)  # type: ignore[arg-type]
+        elif level is not None:
+            chosen = NoiseConfig(kind=run_noise.kind, level=level)
+        else:
+            chosen = run_noise
+    except ValidationError as exc:
+        raise ConbotsError(f"--eval-noise/--eval-noise-level: {describe_validation_error(exc)}") from None
+    return NoiseConfig(kind=chosen.kind, level=chosen.effective_level)
+
+
+__all__ = [
+    "COUPLINGS",
+    "EPISODES_FILE",
+    "Coupling",
+    "EvaluationSet",
+    "EvaluationSettings",
+    "episode_seed",
+    "evaluation_noise",
+    "evaluation_set",
+    "load_episodes",
+    "save_episodes",
+    "task_code",
+]

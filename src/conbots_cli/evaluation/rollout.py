@@ -1,0 +1,167 @@
+"""Batched rollouts of learner policies on task episodes, and the one rollout-then-score loop.
+
+All episodes of one evaluation — and all P policies given — roll out together through
+:func:`physics.reset_pairs` / :func:`physics.step_pairs`: one policy evaluation per step on the
+whole ``(P, E, 6)`` batch (P policies × E episodes) and one ``teacher.act`` on ``(P·E, 6)``.
+Episodes of different lengths are grouped by length. The result is exactly what stepping
+``conbots/Learner-v0`` one episode at a time gives with ``reset(seed=episode seed,
+options={"target": episode})`` (tested; :func:`sequential_paths` is that reference).
+
+The policy is any :class:`~conbots_cli.learners.protocol.BatchPolicy` (``count`` and a batched
+``act(observations (P, n, 6)) -> actions (P, n, 2)``): a learner algorithm's
+(:meth:`~conbots_cli.learners.protocol.LearnerAlgorithm.batch_policy`) or a reference with no
+network. :func:`score_rollouts` rolls the policies out on an evaluation set and scores every path
+with the task's rule; ``conbots evaluate`` and ``conbots robustness`` both use it.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from conbots_cli.board import physics
+from conbots_cli.board.observation import encode_observation
+from conbots_cli.evaluation.episodes import EvaluationSet
+from conbots_cli.learners.protocol import BatchPolicy
+from conbots_cli.tasks import Task
+from conbots_cli.board.teacher_interface import as_batch_teacher
+
+FloatArray = NDArray[np.float64]
+
+
+def rollout(
+    policy: BatchPolicy,
+    teacher: Any,
+    episodes: FloatArray,
+    offsets: FloatArray,
+    *,
+    stiffness: physics.Stiffness,
+    connected: bool,
+    step_scale: float = 1.0,
+) -> FloatArray:
+    """The learners' paths ``(P, E, T, 2)`` for E equal-length episodes ``(E, T, 2)`` seen through
+    the noise ``offsets`` ``(E, T, 2)``, every one of the P policies playing every episode.
+
+    Follows the environment step by step (:mod:`conbots_cli.board.envs`): at step t the pair acts on row
+    t − 1, the target then moves to row min(t, T − 1). The path is the learner's T positions after
+    each step. ``teacher`` is a :class:`~conbots_cli.board.teacher_interface.BatchTeacher` (or any callable,
+    wrapped by :func:`~conbots_cli.board.teacher_interface.as_batch_teacher`).
+    """
+    teacher = as_batch_teacher(teacher)
+    episodes = np.asarray(episodes, dtype=np.float64)
+    offsets = np.asarray(offsets, dtype=np.float64)
+    if episodes.ndim != 3 or episodes.shape[1] < 2 or episodes.shape[2] != 2 or offsets.shape != episodes.shape:
+        raise ValueError(f"episodes {episodes.shape} and offsets {offsets.shape}: expected the same (E, T, 2), T >= 2")
+    count, length = episodes.shape[0], episodes.shape[1]
+    policies = policy.count
+    rows = policies * count
+    targets = np.broadcast_to(episodes[None], (policies, count, length, 2)).reshape(rows, length, 2)
+    noise = np.broadcast_to(offsets[None], (policies, count, length, 2)).reshape(rows, length, 2)
+    state = physics.reset_pairs(targets[:, 0], noise[:, 0])
+    paths = np.empty((rows, length, 2))
+    for step in range(1, length + 1):
+        seen = encode_observation(state.teacher, state.learner, state.seen_target)
+        true = encode_observation(state.teacher, state.learner, state.target)
+        learner_action = policy.act(seen.reshape(policies, count, 6)).reshape(rows, 2)
+        teacher_action = teacher.act(true)
+        row = min(step, length - 1)
+        state = physics.step_pairs(
+            state,
+            teacher_action,
+            learner_action,
+            targets[:, row],
+            noise[:, row],
+            stiffness=stiffness,
+            connected=connected,
+            step_scale=step_scale,
+        ).state
+        paths[:, step - 1] = state.learner
+    return paths.reshape(policies, count, length, 2)
+
+
+def rollout_episodes(
+    policy: BatchPolicy,
+    teacher: Any,
+    episodes: Sequence[FloatArray],
+    offsets: Sequence[FloatArray],
+    **board: Any,
+) -> list[FloatArray]:
+    """Paths of every policy on episodes of any lengths: one ``(P, T_e, 2)`` array per episode, in
+    episode order. Episodes of equal length roll out together (:func:`rollout`); ``board`` is
+    ``stiffness``, ``connected`` and ``step_scale``."""
+    groups: dict[int, list[int]] = defaultdict(list)
+    for index, episode in enumerate(episodes):
+        groups[len(episode)].append(index)
+    paths: list[FloatArray | None] = [None] * len(episodes)
+    for indices in groups.values():
+        batch = rollout(
+            policy, teacher, np.stack([episodes[i] for i in indices]), np.stack([offsets[i] for i in indices]), **board
+        )
+        for position, index in enumerate(indices):
+            paths[index] = batch[:, position]
+    return paths  # type: ignore[return-value]
+
+
+def sequential_paths(env: Any, policy: Any, episodes: Sequence[FloatArray], seeds: Sequence[int]) -> list[FloatArray]:
+    """Reference implementation: step ``env`` (a ``conbots/Learner-v0``) one episode at a time with
+    ``reset(seed=seed, options={"target": episode})`` and ``policy(observation (6,)) → action``;
+    returns each path ``(T, 2)``. Used by the tests and the benchmark."""
+    paths = []
+    for episode, seed in zip(episodes, seeds):
+        observation, info = env.reset(seed=int(seed), options={"target": episode})
+        path = []
+        truncated = False
+        while not truncated:
+            observation, _, terminated, truncated, info = env.step(policy(observation))
+            path.append(info["learner"])
+            if terminated:
+                break
+        paths.append(np.asarray(path))
+    return paths
+
+
+@dataclass(frozen=True)
+class ScoredRollouts:
+    """The P policies' paths on an evaluation set and their scores.
+
+    ``paths[e]`` is ``(P, T_e, 2)`` (board units) for episode e; ``similarity`` and ``distance``
+    are ``(P, E)``: the task's similarity in [0, 1] and the raw discrete Fréchet distance (board
+    units, after the task's alignment) of policy p on episode e.
+    """
+
+    paths: list[FloatArray]
+    similarity: FloatArray
+    distance: FloatArray
+
+
+def score_rollouts(
+    policy: BatchPolicy,
+    teacher: Any,
+    task: Task,
+    evaluation: EvaluationSet,
+    *,
+    stiffness: physics.Stiffness,
+    connected: bool,
+    step_scale: float = 1.0,
+) -> ScoredRollouts:
+    """Roll every policy out on every episode of ``evaluation`` (:func:`rollout_episodes`) and score
+    each path against its episode with ``task.score``; see :class:`ScoredRollouts`."""
+    paths = rollout_episodes(
+        policy, teacher, evaluation.episodes, evaluation.offsets,
+        stiffness=stiffness, connected=connected, step_scale=step_scale,
+    )
+    similarity = np.empty((policy.count, len(paths)))
+    distance = np.empty((policy.count, len(paths)))
+    for position in range(policy.count):
+        for index, episode_paths in enumerate(paths):
+            score = task.score(episode_paths[position], evaluation.episodes[index])
+            similarity[position, index], distance[position, index] = score.similarity, score.distance
+    return ScoredRollouts(paths, similarity, distance)
+
+
+__all__ = ["ScoredRollouts", "rollout", "rollout_episodes", "score_rollouts", "sequential_paths"]

@@ -1,0 +1,289 @@
+"""Evaluating a learner run (``conbots evaluate``): every snapshot, every task asked for.
+
+For every snapshot of a run and every task asked for, the learner plays the task's evaluation
+episodes (FC 50, WESL 26 by default: ``task.info.evaluation_size``) and every path is scored by the
+task's rule (:meth:`conbots_cli.tasks.Task.score`), through the shared loop
+:func:`conbots_cli.evaluation.rollout.score_rollouts`. The learner acts by its algorithm's
+deterministic batch policy (SB3 A2C: :class:`~conbots_cli.learners.mlp_policy.MeanPolicy`), all
+the snapshots of one chain together.
+
+The board is the one the learner was trained on (modality, step scale) with the run's teacher
+attached *as in training* (``coupling="teacher"``): the spring acts on connected learners; alone
+learners have no forces but still see the teacher move. ``coupling="none"`` removes the forces for
+every learner — the teacher still moves and is seen, so the observation stays the one the learner
+was trained on — and measures what the learner does by itself. The learner sees the noisy target
+as in training (the run's noise unless overridden); the teacher sees the true target.
+
+Every snapshot plays the same episodes through the same noise
+(:mod:`conbots_cli.evaluation.episodes`); results are one part per (evaluation, snapshot)
+(:mod:`conbots_cli.evaluation.parts`), kept and skipped on a rerun, then gathered into the score
+table (:mod:`conbots_cli.evaluation.scores`).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from conbots_cli.errors import ConbotsError
+from conbots_cli.evaluation.episodes import (
+    COUPLINGS,
+    EPISODES_FILE,
+    EvaluationSettings,
+    evaluation_noise,
+    evaluation_set,
+    load_episodes,
+    save_episodes,
+)
+from conbots_cli.evaluation.parts import part_is_current, write_part
+from conbots_cli.evaluation.rollout import score_rollouts
+from conbots_cli.evaluation.scores import SETTINGS_FILE, assemble_scores
+from conbots_cli.learners import snapshots
+from conbots_cli.learners.chains import iter_chains
+from conbots_cli.learners.config import LearnerRunConfig
+from conbots_cli.learners.protocol import LearnerState
+from conbots_cli.learners.seeds import torch_threads
+from conbots_cli.runtime import runs
+from conbots_cli.runtime.io import write_json_atomic
+from conbots_cli.runtime.versions import entry_point_version
+from conbots_cli.tasks import ENTRY_POINT_GROUP, get_task
+from conbots_cli.teachers import resolve_teacher, teacher_checksum
+
+
+@dataclass(frozen=True)
+class EvalJob:
+    """The evaluations still to do for one (learner, condition) chain; picklable.
+
+    ``work`` holds, per evaluation, its settings (JSON data) and the units to evaluate.
+    """
+
+    run_dir: str
+    config: dict[str, Any]
+    teacher_spec: str
+    learner: int
+    condition: str
+    work: tuple[tuple[dict[str, Any], tuple[int, ...]], ...]
+
+
+def evaluate_chain(job: EvalJob, report: runs.Report, should_stop: runs.ShouldStop) -> list[tuple[str, str, int]]:
+    """Evaluate one chain's snapshots under each evaluation of ``job.work``; write one part per
+    (evaluation, snapshot). Returns (task, coupling, snapshots evaluated) per evaluation done."""
+    config = LearnerRunConfig.model_validate(job.config)
+    layout = runs.RunLayout(Path(job.run_dir))
+    stiffness = config.env.coupling.resolve()
+    done = []
+    with torch_threads(1):
+        teacher = resolve_teacher(job.teacher_spec)
+        loaded: dict[int, LearnerState] = {}
+        for data, units in job.work:
+            if should_stop():
+                break
+            settings = EvaluationSettings.model_validate(data)
+            for unit in units:
+                if unit not in loaded:
+                    loaded[unit] = snapshots.load_state(layout.snapshot_stem(job.learner, job.condition, unit))
+            try:
+                policy = config.algorithm.batch_policy([loaded[unit].tensors for unit in units])
+            except ValueError as exc:
+                raise ConbotsError(f"learner snapshots of {layout.chain_dir(job.learner, job.condition)}: {exc}") from None
+            task = get_task(settings.task)
+            episodes = load_episodes(layout.evaluation_dir(settings.task, settings.coupling))
+            connected = settings.coupling == "teacher" and job.condition == "connected"
+            scored = score_rollouts(
+                policy, teacher, task, episodes, stiffness=stiffness, connected=connected, step_scale=config.env.step_scale
+            )
+            digest = settings.digest()
+            lengths = np.asarray([len(episode) for episode in episodes.episodes], dtype=np.int64)
+            for position, unit in enumerate(units):
+                card = loaded[unit].card
+                write_part(
+                    layout.part_path(settings.task, settings.coupling, job.learner, job.condition, unit),
+                    {
+                        "similarity": scored.similarity[position],
+                        "distance": scored.distance[position],
+                        "lengths": lengths,
+                        "points": np.concatenate([episode_paths[position] for episode_paths in scored.paths]),
+                        "steps": np.asarray(int(card.get("steps", 0))),
+                        "snapshot_sha": np.asarray(card["weights"]["sha256"]),
+                        "settings_digest": np.asarray(digest),
+                    },
+                )
+            report(runs.Event("eval_done", job.learner, job.condition, -1, float(len(units)), settings.task))
+            done.append((settings.task, settings.coupling, len(units)))
+    return done
+
+
+def run_teacher_spec(layout: runs.RunLayout, manifest: Mapping[str, Any], override: str | None) -> str:
+    """The teacher to attach: ``override`` (e.g. the run's teacher file after a move) or the
+    manifest's spec; its checksum must match the manifest's."""
+    recorded = manifest.get("teacher") or {}
+    spec = override if override is not None else recorded.get("spec")
+    if not spec:
+        raise ConbotsError(f"{layout.manifest}: no teacher recorded (field teacher.spec)")
+    if spec.strip().lower() != "oracle":
+        spec = str(Path(spec).expanduser().resolve())
+        if not Path(spec).exists():
+            hint = " (recorded in the manifest; pass --teacher PATH if it moved)" if override is None else ""
+            raise ConbotsError(f"teacher {spec}: not found{hint}")
+    checksum = teacher_checksum(spec)
+    if checksum != recorded.get("checksum"):
+        raise ConbotsError(
+            f"teacher {spec}: checksum {checksum[:12]} differs from the one the run was trained with "
+            f"({str(recorded.get('checksum'))[:12]}, {layout.manifest})"
+        )
+    return spec
+
+
+def open_evaluation(
+    layout: runs.RunLayout, settings: EvaluationSettings, offset: str | float, force: bool
+) -> None:
+    """Create (or check) the folder of one evaluation: its settings and episodes.
+
+    Settings differing from those recorded raise :class:`ConbotsError` unless ``force``, which
+    removes that evaluation's results first.
+    """
+    directory = layout.evaluation_dir(settings.task, settings.coupling)
+    settings_path = directory / SETTINGS_FILE
+    if force and directory.exists():
+        shutil.rmtree(directory)
+    elif settings_path.exists():
+        try:
+            recorded = json.loads(settings_path.read_text(encoding="utf-8"))
+            old = recorded.get("settings", {})
+        except (OSError, ValueError, AttributeError):
+            raise ConbotsError(f"{settings_path}: unreadable; use --force to redo this evaluation") from None
+        differences = runs.config_differences(old, settings.model_dump(mode="json"))
+        if differences:
+            field_name, a, b = differences[0]
+            raise ConbotsError(
+                f"{directory} was created with different settings (field {field_name}: {json.dumps(a)} vs {json.dumps(b)}); "
+                "use --force to start over"
+            )
+        if (directory / EPISODES_FILE).exists():
+            return
+    task = get_task(settings.task)
+    save_episodes(directory, evaluation_set(task, settings, offset))
+    write_json_atomic(
+        settings_path,
+        {
+            "settings": settings.model_dump(mode="json"),
+            "digest": settings.digest(),
+            "distribution": entry_point_version(ENTRY_POINT_GROUP, settings.plugin),
+            "created": runs.now_iso(),
+        },
+    )
+
+
+@dataclass
+class EvaluateSummary:
+    """What ``evaluate_run`` did, and the per-unit means of the evaluations it covered."""
+
+    run_dir: Path
+    evaluated: int
+    skipped: int
+    missing_snapshots: int
+    tables: list[Path]
+    means: dict[tuple[str, str, str, int], tuple[float, float, int]] = field(default_factory=dict)
+    """(task, coupling, condition, unit) → (mean similarity, mean distance, number of learners)."""
+
+
+def evaluate_run(
+    run_dir: str | Path,
+    tasks: Sequence[str],
+    *,
+    coupling: str = "teacher",
+    episodes: int | None = None,
+    noise: str | None = None,
+    noise_level: float | None = None,
+    seed: int = 0,
+    workers: int = 1,
+    force: bool = False,
+    teacher: str | None = None,
+    on_event: runs.Report | None = None,
+    on_plan: Any = None,
+) -> EvaluateSummary:
+    """Score every snapshot of the run at ``run_dir`` on each of ``tasks`` (see module docstring).
+
+    ``episodes`` defaults to each task's evaluation size; ``noise``/``noise_level`` override the
+    run's noise for the learner's view; ``seed`` is the evaluation seed. Finished parts are kept
+    and skipped on a rerun; ``force`` redoes the named tasks under ``coupling``. Writes
+    ``scores.parquet``, ``scores.csv`` and ``paths/<task>-<coupling>.npz``. ``on_plan(total)`` is
+    called with the number of (snapshot, task) evaluations to do.
+    """
+    if coupling not in COUPLINGS:
+        raise ConbotsError(f"--coupling {coupling!r}: expected one of {', '.join(COUPLINGS)}")
+    if not tasks:
+        raise ConbotsError("no task to evaluate: pass --task NAME (e.g. --task fc --task wesl)")
+    if episodes is not None and episodes < 1:
+        raise ConbotsError(f"--episodes {episodes}: expected a whole number >= 1")
+    layout = runs.RunLayout(Path(run_dir))
+    manifest = runs.require_manifest(layout)
+    try:
+        config = LearnerRunConfig.model_validate(manifest["config"])
+    except Exception as exc:  # pydantic's ValidationError: the manifest was edited or is foreign
+        raise ConbotsError(f"{layout.manifest}: field config is not a valid learner-run config ({str(exc).splitlines()[0]})") from None
+    resolved = [get_task(name) for name in dict.fromkeys(name.lower() for name in tasks)]
+    teacher_spec = run_teacher_spec(layout, manifest, teacher)
+    resolve_teacher(teacher_spec)  # a corrupt teacher fails here, before any work starts
+
+    noise_config = evaluation_noise(config.env.noise, noise, noise_level)
+    all_settings = [
+        EvaluationSettings(
+            task=task.name,
+            plugin=task.plugin,
+            coupling=coupling,  # type: ignore[arg-type]
+            episodes=episodes or task.info.evaluation_size,
+            noise=noise_config,
+            seed=seed,
+        )
+        for task in resolved
+    ]
+    for settings in all_settings:
+        open_evaluation(layout, settings, config.env.offset, force)
+
+    shas: dict[tuple[int, str, int], str] = {}
+    missing = 0
+    for learner, condition in iter_chains(config.learners, config.conditions):
+        for unit in range(config.first_unit, config.units + 1):
+            try:
+                card = snapshots.read_card(layout.snapshot_stem(learner, condition, unit))
+            except ConbotsError:
+                missing += 1
+                continue
+            shas[learner, condition, unit] = card["weights"]["sha256"]
+
+    jobs, evaluated, skipped = [], 0, 0
+    data = manifest["config"]
+    for learner, condition in iter_chains(config.learners, config.conditions):
+        work = []
+        for settings in all_settings:
+            digest = settings.digest()
+            units = []
+            for unit in range(config.first_unit, config.units + 1):
+                sha = shas.get((learner, condition, unit))
+                if sha is None:
+                    continue
+                part = layout.part_path(settings.task, settings.coupling, learner, condition, unit)
+                if not force and part_is_current(part, sha, digest):
+                    skipped += 1
+                else:
+                    units.append(unit)
+            if units:
+                work.append((settings.model_dump(mode="json"), tuple(units)))
+                evaluated += len(units)
+        if work:
+            jobs.append(EvalJob(str(layout.root), data, teacher_spec, learner, condition, tuple(work)))
+    if on_plan is not None:
+        on_plan(evaluated)
+    runs.run_jobs(evaluate_chain, jobs, workers, on_event)
+    tables, means = assemble_scores(layout, config, manifest)
+    return EvaluateSummary(layout.root, evaluated, skipped, missing, tables, means)
+
+
+__all__ = ["EvalJob", "EvaluateSummary", "evaluate_chain", "evaluate_run", "open_evaluation", "run_teacher_spec"]

@@ -1,0 +1,146 @@
+"""The tidy score table of a run (``scores.parquet`` / ``scores.csv``) and the paths for figures.
+
+Gathered from the current result parts of every evaluation of the run (:mod:`conbots_cli.evaluation.parts`).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from conbots_cli.errors import ConbotsError
+from conbots_cli.evaluation.episodes import EvaluationSettings, load_episodes
+from conbots_cli.evaluation.parts import read_part, write_part
+from conbots_cli.learners import snapshots
+from conbots_cli.learners.chains import iter_chains
+from conbots_cli.learners.config import LearnerRunConfig
+from conbots_cli.learners.seeds import derive_seed
+from conbots_cli.runtime import runs
+from conbots_cli.runtime.io import atomic_path
+
+SETTINGS_FILE = "settings.json"
+"""The file of an evaluation folder that records its settings."""
+
+
+SCORE_COLUMNS: tuple[str, ...] = (
+    "learner", "seed", "condition", "modality", "unit", "steps", "task", "episode",
+    "similarity", "distance", "coupling", "noise", "noise_level",
+)
+"""Columns of ``scores.parquet`` / ``scores.csv``, one row per (learner, condition, unit, task,
+coupling, episode); ``seed`` is the learner's initialisation seed, ``steps`` the environment steps
+it had trained, ``distance`` the raw discrete Fréchet distance (board units, after the task's
+alignment), ``noise``/``noise_level`` the learner's view during evaluation."""
+
+
+def assemble_scores(
+    layout: runs.RunLayout, config: LearnerRunConfig, manifest: Mapping[str, Any]
+) -> tuple[list[Path], dict[tuple[str, str, str, int], tuple[float, float, int]]]:
+    """Gather every current part of every evaluation in the run's scope into ``scores.parquet``,
+    ``scores.csv`` and one ``paths/<task>-<coupling>.npz`` per evaluation (float64, NaN-padded
+    ``paths`` ``(R, T_max, 2)`` with ``learner``, ``condition``, ``unit``, ``episode`` and
+    ``lengths`` per row, the ``targets`` ``(E, T_max, 2)`` and ``target_lengths``).
+    Returns the files written and the per-unit means."""
+    # pyarrow is imported here: it is only needed to write the tables, and slow to import
+    import pyarrow as pa
+    import pyarrow.csv as pa_csv
+    import pyarrow.parquet as pq
+
+    columns: dict[str, list[Any]] = {name: [] for name in SCORE_COLUMNS}
+    written: list[Path] = []
+    directories = sorted(p for p in layout.evaluations_dir.glob("*") if (p / SETTINGS_FILE).is_file()) if layout.evaluations_dir.is_dir() else []
+    for directory in directories:
+        try:
+            recorded = json.loads((directory / SETTINGS_FILE).read_text(encoding="utf-8"))
+            settings = EvaluationSettings.model_validate(recorded["settings"])
+        except (OSError, ValueError, KeyError, TypeError):
+            raise ConbotsError(f"{directory / SETTINGS_FILE}: unreadable; rerun conbots evaluate with --force") from None
+        digest = settings.digest()
+        targets = load_episodes(directory)
+        rows: dict[str, list[Any]] = {"learner": [], "condition": [], "unit": [], "episode": [], "lengths": [], "paths": []}
+        for learner, condition in iter_chains(config.learners, config.conditions):
+            chain_seed = derive_seed(config.seed, learner, condition, 0, "init", config.paired_seeds)
+            for unit in range(config.first_unit, config.units + 1):
+                try:
+                    sha = snapshots.read_card(layout.snapshot_stem(learner, condition, unit))["weights"]["sha256"]
+                except ConbotsError:
+                    continue
+                part = read_part(layout.part_path(settings.task, settings.coupling, learner, condition, unit))
+                if part is None or str(part["snapshot_sha"]) != sha or str(part["settings_digest"]) != digest:
+                    continue
+                bounds = np.concatenate([[0], np.cumsum(part["lengths"])])
+                for episode in range(len(part["similarity"])):
+                    columns["learner"].append(learner)
+                    columns["seed"].append(chain_seed)
+                    columns["condition"].append(condition)
+                    columns["modality"].append(config.modality_label)
+                    columns["unit"].append(unit)
+                    columns["steps"].append(int(part["steps"]))
+                    columns["task"].append(settings.task)
+                    columns["episode"].append(episode)
+                    columns["similarity"].append(float(part["similarity"][episode]))
+                    columns["distance"].append(float(part["distance"][episode]))
+                    columns["coupling"].append(settings.coupling)
+                    columns["noise"].append(settings.noise.kind)
+                    columns["noise_level"].append(float(settings.noise.effective_level))
+                    rows["learner"].append(learner)
+                    rows["condition"].append(condition)
+                    rows["unit"].append(unit)
+                    rows["episode"].append(episode)
+                    rows["lengths"].append(int(part["lengths"][episode]))
+                    rows["paths"].append(part["points"][bounds[episode] : bounds[episode + 1]])
+        width = max([len(t) for t in targets.episodes] + rows["lengths"])
+        padded = np.full((len(rows["paths"]), width, 2), np.nan)
+        for index, path in enumerate(rows["paths"]):
+            padded[index, : len(path)] = path
+        target_array = np.full((len(targets.episodes), width, 2), np.nan)
+        for index, target in enumerate(targets.episodes):
+            target_array[index, : len(target)] = target
+        destination = layout.paths_dir / f"{settings.task}-{settings.coupling}.npz"
+        write_part(
+            destination,
+            {
+                "learner": np.asarray(rows["learner"], dtype=np.int64),
+                "condition": np.asarray(rows["condition"], dtype="<U16"),
+                "unit": np.asarray(rows["unit"], dtype=np.int64),
+                "episode": np.asarray(rows["episode"], dtype=np.int64),
+                "lengths": np.asarray(rows["lengths"], dtype=np.int64),
+                "paths": padded,
+                "targets": target_array,
+                "target_lengths": np.asarray([len(t) for t in targets.episodes], dtype=np.int64),
+            },
+        )
+        written.append(destination)
+    types = {
+        "learner": pa.int32(), "seed": pa.int64(), "condition": pa.string(), "modality": pa.string(),
+        "unit": pa.int32(), "steps": pa.int64(), "task": pa.string(), "episode": pa.int32(),
+        "similarity": pa.float64(), "distance": pa.float64(), "coupling": pa.string(),
+        "noise": pa.string(), "noise_level": pa.float64(),
+    }
+    table = pa.table({name: pa.array(columns[name], type=types[name]) for name in SCORE_COLUMNS})
+    with atomic_path(layout.scores_parquet, suffix=".parquet") as temporary:
+        pq.write_table(table, str(temporary))
+    with atomic_path(layout.scores_csv, suffix=".csv") as temporary:
+        pa_csv.write_csv(table, str(temporary))
+    written[:0] = [layout.scores_parquet, layout.scores_csv]
+    return written, unit_means(columns)
+
+
+def unit_means(columns: Mapping[str, Sequence[Any]]) -> dict[tuple[str, str, str, int], tuple[float, float, int]]:
+    """Per (task, coupling, condition, unit): mean similarity and mean distance over all rows, and
+    the number of learners they come from."""
+    sums: dict[tuple[str, str, str, int], list[Any]] = {}
+    for index in range(len(columns["learner"])):
+        key = (columns["task"][index], columns["coupling"][index], columns["condition"][index], int(columns["unit"][index]))
+        entry = sums.setdefault(key, [0.0, 0.0, 0, set()])
+        entry[0] += columns["similarity"][index]
+        entry[1] += columns["distance"][index]
+        entry[2] += 1
+        entry[3].add(columns["learner"][index])
+    return {key: (s / n, d / n, len(learners)) for key, (s, d, n, learners) in sorted(sums.items())}
+
+
+__all__ = ["SCORE_COLUMNS", "SETTINGS_FILE", "assemble_scores", "unit_means"]
