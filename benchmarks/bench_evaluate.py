@@ -34,7 +34,7 @@ from conbots_cli.tasks import get_task
 from conbots_cli.board.config import NoiseConfig
 from conbots_cli.evaluation.evaluate import EvaluationSettings, MeanPolicy, evaluation_set, rollout_episodes, sequential_paths
 from conbots_cli.learners.training import LearnerRunConfig, build_model, make_env, train_unit
-from conbots_cli.teachers.policies import resolve_teacher
+from conbots_cli.teachers import resolve_teacher
 
 HH = Path(__file__).resolve().parents[2] / "shared/reference/sax-eaai24/HH_teacher.zip"
 

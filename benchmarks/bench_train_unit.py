@@ -22,7 +22,7 @@ import torch
 
 from conbots_cli.learners import snapshots
 from conbots_cli.learners.training import LearnerRunConfig, build_model, derive_seed, make_env, train_unit
-from conbots_cli.teachers.policies import resolve_teacher
+from conbots_cli.teachers import resolve_teacher
 
 HH = Path(__file__).resolve().parents[2] / "shared/reference/sax-eaai24/HH_teacher.zip"
 

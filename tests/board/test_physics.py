@@ -9,6 +9,7 @@ import pytest
 from scipy import stats
 
 from conbots_cli.board import physics
+from conbots_cli.board.observation import encode_observation
 
 STIFFNESS_BY_HAND = {"HH": (1.8, 1.8), "LL": (0.6, 0.6), "HL": (1.8, 0.6), "LH": (0.6, 1.8)}
 
@@ -188,7 +189,7 @@ def test_heuristic_learner_moves_toward_the_view_with_force_one_or_two() -> None
 
 
 def test_observation_is_scaled_to_unit_interval() -> None:
-    obs = physics.observation(one((30, 60)), one((3, 57)), one((0, 15)))
+    obs = encode_observation(one((30, 60)), one((3, 57)), one((0, 15)))
     assert obs.dtype == np.float32
     np.testing.assert_allclose(obs[0], [0.5, 1.0, 0.05, 0.95, 0.0, 0.25], atol=1e-7)
 

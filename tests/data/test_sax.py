@@ -250,7 +250,7 @@ def test_cli_imports_published_archive(tmp_path: Path) -> None:
     assert manifest["trajectories_per_modality"] == {"HH": 100}
     assert manifest["source"]["sha256"] == "896360752b0fe15af534641e1855602c6b346e4ee9beab7ca0f2ad3f79a82ea0"
     assert (tmp_path / "o" / "teacher" / "teacher.safetensors").is_file()
-    from conbots_cli.teachers.policies import load_teacher
+    from conbots_cli.teachers import load_teacher
 
     teacher = load_teacher(tmp_path / "o" / "teacher")
     dataset = load_expert_dataset(tmp_path / "o" / "expert_HH.npz")

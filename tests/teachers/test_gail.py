@@ -30,7 +30,7 @@ from conbots_cli.teachers.gail import (
     train_teacher,
 )
 from conbots_cli.teachers.quality import fc_evaluation_targets, rollout_teacher, tracking_quality
-from conbots_cli.teachers.policies import OracleTeacher, load_teacher, resolve_teacher
+from conbots_cli.teachers import OracleTeacher, load_teacher, resolve_teacher
 
 TINY = {
     "timesteps": 3 * 2 * 64,

@@ -21,7 +21,7 @@ from conbots_cli.teachers.quality import (
     teacher_summary,
     tracking_quality,
 )
-from conbots_cli.teachers.policies import BatchTeacher, OracleTeacher
+from conbots_cli.teachers import BatchTeacher, OracleTeacher
 from reference_data import ARCHIVES
 
 

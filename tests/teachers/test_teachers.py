@@ -1,4 +1,4 @@
-"""Tests of the teachers (``conbots_cli.teachers.policies``): oracle, MLP, archive and project formats."""
+"""Tests of the teachers (``conbots_cli.teachers``): oracle, MLP, archive and project formats."""
 
 from __future__ import annotations
 
@@ -16,7 +16,8 @@ from conbots_cli.board import physics
 from conbots_cli.tasks import fc_cursor
 from conbots_cli.runtime.plugins import PROJECT_NAME
 from conbots_cli.tasks import registry as task_registry
-from conbots_cli.teachers import policies as teachers
+import conbots_cli.teachers as teachers
+from conbots_cli.teachers.archive import ARCHIVE_PARAMETERS
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.io import sha256_file
 from conbots_cli.tasks import TaskHookSpecs, TaskInfo, TaskRegistry, hookimpl
@@ -87,7 +88,7 @@ def _write_archive(path: Path, members: dict[str, bytes], with_parameters: bool 
 
 
 def _archive_members(weights: dict[str, np.ndarray]) -> dict[str, bytes]:
-    return {f"{teachers.ARCHIVE_PARAMETERS[key]}.npy": _npy(value) for key, value in weights.items()}
+    return {f"{ARCHIVE_PARAMETERS[key]}.npy": _npy(value) for key, value in weights.items()}
 
 
 # ---------------------------------------------------------------------------------------------

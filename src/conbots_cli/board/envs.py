@@ -1,8 +1,14 @@
 """Gymnasium environments of the teacher–learner board (a batch of one over :mod:`physics`).
 
 * :class:`LearnerEnv` (``conbots/Learner-v0``): the learner is the agent; a teacher (any callable
-  ``(6,) observation → 2 numbers``, default :class:`~conbots_cli.teachers.policies.OracleTeacher`) is
-  attached and, when ``connected``, coupled to it by the modality's springs.
+  ``(6,) observation → 2 numbers``, default :class:`~conbots_cli.board.teacher_interface.OracleTeacher`)
+  is attached and, when ``connected``, coupled to it by the modality's springs.
+
+Teachers are passed as objects, never as spec strings: resolving ``"oracle"``, an archive ``.zip``
+or a teacher directory reads files, which is the job of :mod:`conbots_cli.teachers` (a stage above
+the board). Callers resolve first (``LearnerEnv(teacher=resolve_teacher(spec))``); no caller passed
+a string, so accepting objects only keeps the board free of upward imports without a resolver
+registry.
 * :class:`TeacherEnv` (``conbots/Teacher-v0``): the teacher is the agent; the heuristic learner
   :func:`physics.heuristic_learner_action` is attached, coupled unless ``connected=False``.
 
@@ -53,11 +59,12 @@ from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
 from conbots_cli.board import physics
-from conbots_cli.tasks import plugins
-from conbots_cli.teachers.policies import BatchTeacher, OracleTeacher, resolve_teacher
+from conbots_cli.board.observation import encode_observation
+from conbots_cli.tasks import Task, get_task
+from conbots_cli.board.teacher_interface import BatchTeacher, OracleTeacher
 
 FloatArray = NDArray[np.float64]
-TeacherLike = BatchTeacher | Callable[[NDArray[np.float64]], ArrayLike] | str
+TeacherLike = BatchTeacher | Callable[[NDArray[np.float64]], ArrayLike]
 
 EPISODE_SEED_BOUND = 2**31 - 1
 """Episode seeds are drawn as ``int(rng.integers(EPISODE_SEED_BOUND))``."""
@@ -79,7 +86,7 @@ def check_target(target: ArrayLike) -> FloatArray:
 
 def draw_episode(
     rng: np.random.Generator,
-    task: plugins.Task | str,
+    task: Task | str,
     offset: str | float,
     noise: str,
     level: float | None,
@@ -94,7 +101,7 @@ def draw_episode(
     if target is not None:
         episode = check_target(target)
     else:
-        resolved = plugins.get_task(task) if isinstance(task, str) else task
+        resolved = get_task(task) if isinstance(task, str) else task
         episode_seed = int(rng.integers(EPISODE_SEED_BOUND))
         episode = np.asarray(
             resolved.episodes("train", 1, episode_seed, {"offset": offset})[0], dtype=np.float64
@@ -157,7 +164,7 @@ class _PairEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.step_scale = float(step_scale)
         self.offset = offset
         self.max_steps = None if max_steps is None else int(max_steps)
-        self.task = plugins.get_task(task)
+        self.task = get_task(task)
         self.render_mode = None
         self.observation_space = spaces.Box(0.0, 1.0, shape=(6,), dtype=np.float32)
         self.action_space = spaces.Box(
@@ -231,7 +238,7 @@ class _PairEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def _observation(self, seen: bool) -> NDArray[np.float32]:
         state = self.state
         target = state.seen_target if seen else state.target
-        return physics.observation(state.teacher, state.learner, target)[0]
+        return encode_observation(state.teacher, state.learner, target)[0]
 
     def _info(self, learner_force: FloatArray, **extra: FloatArray) -> dict[str, Any]:
         state = self.state
@@ -256,9 +263,10 @@ class LearnerEnv(_PairEnv):
     (normal, uniform, uniform-redraw, none; default normal), ``noise_level`` (default per kind),
     ``step_scale`` (the learner's mitigation factor c, default 1), ``offset`` (task option, default
     ``"constant"``), ``max_steps`` (optional cap on the episode length) and ``teacher``: a
-    :class:`~conbots_cli.teachers.policies.BatchTeacher`, any callable mapping the teacher's observation
-    ``(6,)`` to 2 numbers, or a spec string for :func:`~conbots_cli.teachers.policies.resolve_teacher`;
-    default the oracle. The teacher always observes the true target.
+    :class:`~conbots_cli.board.teacher_interface.BatchTeacher` or any callable mapping the teacher's
+    observation ``(6,)`` to 2 numbers (resolve a spec string with
+    :func:`conbots_cli.teachers.resolve_teacher` first); default the oracle. The teacher always
+    observes the true target.
     """
 
     def __init__(self, *, teacher: TeacherLike | None = None, **kwargs: Any) -> None:
@@ -266,14 +274,16 @@ class LearnerEnv(_PairEnv):
         if teacher is None:
             teacher = OracleTeacher()
         elif isinstance(teacher, str):
-            teacher = resolve_teacher(teacher)
+            raise ValueError(
+                f"teacher {teacher!r}: expected a teacher object; resolve a spec with conbots_cli.teachers.resolve_teacher"
+            )
         elif not callable(teacher):
             raise ValueError(f"teacher {teacher!r}: expected a callable mapping a (6,) observation to 2 numbers")
         self.teacher: Callable[[NDArray[np.float64]], ArrayLike] = teacher
 
     def _teacher_action(self) -> FloatArray:
         state = self.state
-        observation = physics.observation(state.teacher, state.learner, state.target)[0]
+        observation = encode_observation(state.teacher, state.learner, state.target)[0]
         return self._parse_action(self.teacher(observation), "teacher")
 
     def reset(

@@ -230,14 +230,6 @@ def heuristic_learner_action(
     return unit * force
 
 
-def observation(teacher: FloatArray, learner: FloatArray, target: FloatArray) -> NDArray[np.float32]:
-    """Observation ``(n, 6)`` in [0, 1]: (Υx, Υy, Λx, Λy, target x, target y) / 60, float32.
-
-    The teacher's observation holds the true target Ψ, the learner's its noisy view Ψ̃.
-    """
-    return (np.concatenate([teacher, learner, target], axis=-1) / BOARD_SIZE).astype(np.float32)
-
-
 def initial_positions(n: int) -> tuple[FloatArray, FloatArray]:
     """Teacher and learner positions at reset, ``(n, 2)`` each: both at the centre (30, 30)."""
     centre = np.tile(np.asarray(BOARD_CENTRE, dtype=np.float64), (n, 1))

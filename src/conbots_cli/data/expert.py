@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from conbots_cli.board import physics
+from conbots_cli.board.observation import decode_observation
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.io import atomic_path, sha256_file, write_json_atomic
 
@@ -139,8 +140,7 @@ class ExpertDataset:
         and ``action_change_mean``: the path smoothness, mean ‖a(t+1) − a(t)‖ within trajectories
         (lower is smoother). Also counts and trajectory lengths.
         """
-        board = self.observations * physics.BOARD_SIZE
-        teacher, learner, target = board[:, 0:2], board[:, 2:4], board[:, 4:6]
+        teacher, learner, target = decode_observation(self.observations)
         magnitude = np.linalg.norm(self.actions, axis=1)
         changes = [np.linalg.norm(np.diff(act, axis=0), axis=1) for _, act in self.trajectories()]
         change = np.concatenate(changes) if changes else np.zeros(0)

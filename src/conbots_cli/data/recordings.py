@@ -46,6 +46,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
 
 from conbots_cli import __version__
 from conbots_cli.board import physics
+from conbots_cli.board.observation import encode_observation
 from conbots_cli.tasks import fc_cursor
 from conbots_cli.runtime.config import describe_validation_error
 from conbots_cli.errors import ConbotsError
@@ -516,7 +517,7 @@ def expert_transitions(
     the float residue of the subtraction).
     """
     teacher = np.asarray(teacher, dtype=np.float64)
-    observations = np.concatenate([teacher[:-1], learner[:-1], target[:-1]], axis=1) / physics.BOARD_SIZE
+    observations = encode_observation(teacher[:-1], learner[:-1], target[:-1], dtype=np.float64)
     actions = np.diff(teacher, axis=0)
     if decimals is not None:
         actions = np.round(actions, decimals) + 0.0  # + 0.0 turns -0.0 into 0.0

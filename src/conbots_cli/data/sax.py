@@ -254,7 +254,7 @@ def import_archive(
 ) -> Any:
     """Import a published archive into ``out``: its demonstrations as ``expert_<M>.npz`` (+ card),
     its policy as a teacher in the project's format under ``out/teacher/``
-    (:func:`conbots_cli.teachers.policies.save_teacher`), and ``manifest.json`` last.
+    (:func:`conbots_cli.teachers.files.save_teacher`), and ``manifest.json`` last.
 
     Returns a :class:`conbots_cli.data.recordings.ImportResult`.
     """
@@ -265,7 +265,7 @@ def import_archive(
     dataset = load_archive_expert_dataset(path, modality)
     extra: dict[str, Any] = {}
     if with_teacher:
-        from conbots_cli.teachers.policies import load_archive_teacher, save_teacher
+        from conbots_cli.teachers import load_archive_teacher, save_teacher
 
         teacher = load_archive_teacher(path)
         stiffness = physics.MODALITIES[dataset.modality]

@@ -81,7 +81,8 @@ from conbots_cli.runtime.config import StrictModel
 from conbots_cli.errors import ConbotsError
 from conbots_cli.data.expert import ExpertDataset
 from conbots_cli.runtime.io import atomic_path, write_json_atomic, write_text_atomic
-from conbots_cli.teachers.policies import MlpTeacher, save_teacher
+from conbots_cli.teachers.files import load_teacher, save_teacher
+from conbots_cli.teachers.policies import MlpTeacher
 
 FloatArray = NDArray[np.float64]
 
@@ -928,7 +929,7 @@ def train_teacher(
 
     last = snapshot_dir(out, len(schedule))
     final = out / FINAL_DIR
-    from conbots_cli.teachers.policies import load_teacher
+
 
     last_teacher = load_teacher(last)
     final_card = dict(last_teacher.card)

@@ -37,11 +37,12 @@ from numpy.typing import NDArray
 from scipy.stats import mannwhitneyu
 
 from conbots_cli.board import physics
+from conbots_cli.board.observation import encode_observation
 from conbots_cli.tasks import scoring
 from conbots_cli.board.config import EnvConfig
 from conbots_cli.board.envs import draw_episode
 from conbots_cli.data.expert import ExpertDataset
-from conbots_cli.teachers.policies import BatchTeacher
+from conbots_cli.board.teacher_interface import BatchTeacher
 
 FloatArray = NDArray[np.float64]
 
@@ -101,7 +102,7 @@ def rollout_teacher(
         teacher_path = np.empty((n, length, 2))
         learner_path = np.empty((n, length, 2))
         for t in range(length):
-            observation = physics.observation(state.teacher, state.learner, state.target)
+            observation = encode_observation(state.teacher, state.learner, state.target)
             action = physics.clip_actions(teacher.act(observation))
             learner_action = np.concatenate(
                 [

@@ -1,0 +1,216 @@
+"""Teacher files: the project's own format, and the command-line specs that name a teacher.
+
+The project's format is a pair of files with a common stem, by default
+``<directory>/teacher.safetensors`` and ``<directory>/teacher.json``:
+
+- ``teacher.safetensors`` holds the weights in the orientation of :class:`torch.nn.Linear`
+  (``weight`` is ``(out, in)``, so a layer computes ``x @ weight.T + bias``)::
+
+      pi_fc0.weight (64, 6)   pi_fc0.bias (64,)
+      pi_fc1.weight (64, 64)  pi_fc1.bias (64,)
+      pi.weight     (2, 64)   pi.bias     (2,)
+      pi.logstd     (1, 2)    (optional; the log standard deviation of the stochastic policy)
+
+- ``teacher.json`` is the card: ``format`` ("conbots-teacher"), ``format_version``, ``kind``
+  ("mlp"), ``modality``, ``stiffness``, ``source`` (e.g. ``"archive:HH_teacher.zip sha256:…"`` or
+  ``"gail"``), ``data_checksum``, ``hyperparameters``, ``metrics``, ``snapshot``, ``created``
+  (ISO 8601, UTC) and ``weights`` (file name, its SHA-256, dtype, layer sizes). The weights'
+  checksum ties the two files together: a card and weights from different saves are refused.
+
+:func:`resolve_teacher` turns a command-line spec (``"oracle"``, an archive ``.zip``, a teacher
+directory or its ``teacher.json``) into a teacher; :func:`teacher_checksum` names it in manifests.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Mapping
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from safetensors import SafetensorError
+from safetensors.numpy import load_file, save_file
+
+from conbots_cli.board.observation import OBSERVATION_SIZE
+from conbots_cli.board.teacher_interface import ACTION_SIZE, BatchTeacher, OracleTeacher
+from conbots_cli.errors import ConbotsError
+from conbots_cli.runtime.io import atomic_path, sha256_file, write_json_atomic
+from conbots_cli.runtime.jsonsafe import json_ready
+from conbots_cli.teachers.archive import load_archive_teacher
+from conbots_cli.teachers.policies import MlpTeacher
+
+TEACHER_FORMAT = "conbots-teacher"
+TEACHER_FORMAT_VERSION = 1
+WEIGHTS_FILE = "teacher.safetensors"
+CARD_FILE = "teacher.json"
+CARD_KEYS: tuple[str, ...] = (
+    "modality",
+    "stiffness",
+    "source",
+    "data_checksum",
+    "hyperparameters",
+    "metrics",
+    "snapshot",
+    "created",
+)
+"""Keys every saved card carries (``None`` where unknown), besides the format fields."""
+
+
+def save_teacher(teacher: MlpTeacher, directory: str | Path, card: Mapping[str, Any] | None = None) -> Path:
+    """Write ``teacher`` as ``directory/teacher.safetensors`` + ``directory/teacher.json``.
+
+    ``card`` (default: ``teacher.card``) supplies ``modality``, ``stiffness``, ``source``,
+    ``data_checksum``, ``hyperparameters``, ``metrics``, ``snapshot`` and any extra keys; missing
+    ones are written as ``None``, ``created`` defaults to now (UTC). The format fields
+    (``format``, ``format_version``, ``kind``, ``weights``) are always this function's.
+
+    Each file goes through a temporary file and a rename, weights first and the card last; the
+    card records the weights' SHA-256, so a reader never mistakes half an update for a teacher.
+    Returns the directory.
+    """
+    if not isinstance(teacher, MlpTeacher):
+        raise ValueError(f"save_teacher: {teacher!r}: only MLP teachers can be saved")
+    directory = Path(directory)
+    if directory.exists() and not directory.is_dir():
+        raise ConbotsError(f"teacher directory {directory}: exists and is not a directory")
+    directory.mkdir(parents=True, exist_ok=True)
+    tensors = teacher.state_dict()
+    weights_path = directory / WEIGHTS_FILE
+    with atomic_path(weights_path, suffix=".safetensors") as temporary:
+        save_file(tensors, str(temporary), metadata={"format": TEACHER_FORMAT, "kind": "mlp"})
+    given = dict(teacher.card if card is None else card)
+    full: dict[str, Any] = {"format": TEACHER_FORMAT, "format_version": TEACHER_FORMAT_VERSION, "kind": "mlp"}
+    for key in CARD_KEYS:
+        full[key] = given.get(key)
+    if full["created"] is None:
+        full["created"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    for key, value in given.items():
+        if key not in full and key != "weights":
+            full[key] = value
+    full["weights"] = {
+        "file": WEIGHTS_FILE,
+        "sha256": sha256_file(weights_path),
+        "dtype": str(teacher.parameters["w0"].dtype),
+        "layers": [OBSERVATION_SIZE, *teacher.hidden_sizes, ACTION_SIZE],
+    }
+    write_json_atomic(directory / CARD_FILE, json_ready(full))
+    return directory
+
+
+def teacher_files(path: str | Path) -> tuple[Path, Path]:
+    """``(card, weights)`` paths of a project teacher given as its directory, its ``teacher.json``,
+    its ``.safetensors`` file or their common stem. Does not check that they exist."""
+    path = Path(path)
+    if path.is_dir():
+        return path / CARD_FILE, path / WEIGHTS_FILE
+    if path.suffix in (".json", ".safetensors"):
+        stem = path.with_suffix("")
+    else:
+        stem = path
+    return stem.with_name(stem.name + ".json"), stem.with_name(stem.name + ".safetensors")
+
+
+def load_teacher(path: str | Path) -> MlpTeacher:
+    """Read a project teacher (see :func:`teacher_files` for the accepted paths).
+
+    The card must be this format (version ≤ :data:`TEACHER_FORMAT_VERSION`, kind "mlp") and the
+    weights' SHA-256 must match the card. The returned teacher carries the card as ``.card``.
+    Raises :class:`ConbotsError` naming the file for anything missing, corrupt or mismatched.
+    """
+    card_path, weights_path = teacher_files(path)
+    if not card_path.is_file():
+        raise ConbotsError(f"teacher {path}: no card {card_path} (expected a teacher directory or its {CARD_FILE})")
+    try:
+        card = json.loads(card_path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConbotsError(f"teacher card {card_path}: unreadable ({exc})") from None
+    except json.JSONDecodeError as exc:
+        raise ConbotsError(f"teacher card {card_path}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    if not isinstance(card, dict) or card.get("format") != TEACHER_FORMAT:
+        raise ConbotsError(f"teacher card {card_path}: field 'format' is not {TEACHER_FORMAT!r}")
+    version = card.get("format_version")
+    if not isinstance(version, int) or not 1 <= version <= TEACHER_FORMAT_VERSION:
+        raise ConbotsError(
+            f"teacher card {card_path}: format_version {version!r}: expected 1..{TEACHER_FORMAT_VERSION} (a newer conbots wrote it?)"
+        )
+    if card.get("kind") != "mlp":
+        raise ConbotsError(f"teacher card {card_path}: kind {card.get('kind')!r}: expected 'mlp'")
+    if not weights_path.is_file():
+        raise ConbotsError(f"teacher {path}: weights file {weights_path} not found")
+    expected_sha = (card.get("weights") or {}).get("sha256") if isinstance(card.get("weights"), dict) else None
+    actual_sha = sha256_file(weights_path)
+    if expected_sha is not None and expected_sha != actual_sha:
+        raise ConbotsError(
+            f"teacher weights {weights_path}: sha256 {actual_sha[:12]}… does not match the card's {str(expected_sha)[:12]}…"
+        )
+    try:
+        tensors = load_file(str(weights_path))
+    except (SafetensorError, OSError, ValueError) as exc:
+        raise ConbotsError(f"teacher weights {weights_path}: not a readable safetensors file ({exc})") from None
+    try:
+        return MlpTeacher.from_state_dict(tensors, card=card)
+    except ValueError as exc:
+        raise ConbotsError(f"teacher weights {weights_path}: {exc}") from None
+
+
+def _spec_kind(spec: str) -> str:
+    """``"oracle"``, ``"archive"`` or ``"project"`` for a teacher spec; ConbotsError otherwise."""
+    if spec.strip().lower() == "oracle":
+        return "oracle"
+    path = Path(spec)
+    if path.suffix.lower() == ".zip":
+        return "archive"
+    card_path, _ = teacher_files(path)
+    if card_path.is_file():
+        return "project"
+    raise ConbotsError(
+        f"teacher {spec!r}: expected 'oracle', a teacher archive .zip, or a teacher directory / {CARD_FILE} (nothing found there)"
+    )
+
+
+def resolve_teacher(spec: str) -> BatchTeacher:
+    """The teacher named by ``spec``: ``"oracle"``, a published archive ``.zip``, or a project
+    teacher (directory, ``teacher.json``, or stem). Unknown specs raise :class:`ConbotsError`."""
+    kind = _spec_kind(str(spec))
+    if kind == "oracle":
+        return OracleTeacher()
+    if kind == "archive":
+        return load_archive_teacher(spec)
+    return load_teacher(spec)
+
+
+def teacher_checksum(spec: str) -> str:
+    """An identity of the teacher ``spec`` for manifests.
+
+    ``"oracle"`` for the oracle; the archive's SHA-256 for a ``.zip``; for a project teacher the
+    SHA-256 of the text ``"teacher.json:<sha256>\\nteacher.safetensors:<sha256>\\n"`` built from both
+    files' checksums. Raises :class:`ConbotsError` for unknown specs or missing files.
+    """
+    kind = _spec_kind(str(spec))
+    if kind == "oracle":
+        return "oracle"
+    if kind == "archive":
+        path = Path(spec)
+        if not path.is_file():
+            raise ConbotsError(f"teacher archive {path}: not found")
+        return sha256_file(path)
+    card_path, weights_path = teacher_files(spec)
+    if not weights_path.is_file():
+        raise ConbotsError(f"teacher {spec}: weights file {weights_path} not found")
+    text = f"{CARD_FILE}:{sha256_file(card_path)}\n{WEIGHTS_FILE}:{sha256_file(weights_path)}\n"
+    return hashlib.sha256(text.encode("ascii")).hexdigest()
+
+
+__all__ = [
+    "CARD_FILE",
+    "TEACHER_FORMAT",
+    "TEACHER_FORMAT_VERSION",
+    "WEIGHTS_FILE",
+    "load_teacher",
+    "resolve_teacher",
+    "save_teacher",
+    "teacher_checksum",
+    "teacher_files",
+]
