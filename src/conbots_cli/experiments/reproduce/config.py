@@ -1,0 +1,232 @@
+"""The config of one ``conbots reproduce`` pipeline, composed of the stages' own configs, and its presets.
+
+Each stage's section *is* (a subclass of) the config of the stage function it runs, minus what the
+pipeline decides itself, so no field is restated here:
+
+* ``[teacher]`` is a :class:`~conbots_cli.teachers.gail.TeacherTrainingConfig` (``timesteps``,
+  ``snapshots``, ``seed``, ``eval_episodes``, ``[teacher.gail]``) plus the pipeline's ``kind`` and
+  teacher-card settings; its board (``env``) is the pipeline's modality
+  (:meth:`TeacherStageConfig.training_config`);
+* ``[learners]`` is a :class:`~conbots_cli.learners.training.LearnerRunConfig` whose board fields
+  may be written flat (``noise``, ``step_scale``, ``offset``, ``task``, ``task_options``, as the
+  preset files do) and whose teacher and modality come from the pipeline
+  (:meth:`LearnersStageConfig.run_config`);
+* ``[evaluation]`` and ``[report]`` hold the options of ``conbots evaluate`` and ``conbots report``.
+
+Presets are TOML files only: ``conbots_cli/experiments/presets/<name>.toml``, package data, so
+``--preset`` works from a wheel as well as from a checkout; ``examples/quick.toml`` and
+``examples/paper.toml`` are links to them (one source, and the examples users copy stay where the
+docs say).
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import Field, field_validator, model_validator
+
+from conbots_cli.board.config import Modality
+from conbots_cli.errors import ConbotsError
+from conbots_cli.learners.training import LearnerRunConfig
+from conbots_cli.runtime.config import StrictModel, build_config
+from conbots_cli.teachers.gail import TeacherEnvConfig, TeacherTrainingConfig
+
+PRESETS_PACKAGE = "conbots_cli.experiments.presets"
+ORACLE = "oracle"
+"""The teacher kind that needs no training: the ideal tracker (for tests and quick looks)."""
+
+
+def teacher_kinds() -> tuple[str, ...]:
+    """The teacher kinds ``[teacher] kind`` accepts: the teacher-algorithm registry's, plus ``oracle``."""
+    return (*trainable_teacher_kinds(), ORACLE)
+
+
+def trainable_teacher_kinds() -> tuple[str, ...]:
+    """The names of the teacher-algorithm registry (``gail`` until the registry lands)."""
+    try:  # the registry of engineer T's part; until it exists, GAIL is the one algorithm
+        from conbots_cli.teachers import registry  # type: ignore[attr-defined]
+    except ImportError:
+        return ("gail",)
+    return tuple(registry.teacher_algorithms())
+
+
+class RecordingsConfig(StrictModel):
+    """Where the human teacher–learner recordings come from."""
+
+    source: Literal["simulate", "file", "archive"] = Field(
+        "simulate", description="simulate (the embedded synthetic pairs), file (a CSV/Parquet recording) or archive (a published .zip)"
+    )
+    path: str | None = Field(None, description="the recording file or the archive (source file / archive)")
+    pairs: int = Field(4, ge=1, description="simulate: teacher–learner pairs")
+    trials_per_modality: int = Field(5, ge=1, description="simulate: trials per pair and modality")
+    seed: int = Field(0, ge=0, description="simulate: seed")
+
+    @model_validator(mode="after")
+    def _path_given(self) -> RecordingsConfig:
+        if self.source != "simulate" and not self.path:
+            raise ValueError(f"recordings.source = {self.source!r} needs recordings.path")
+        return self
+
+
+class TeacherStageConfig(TeacherTrainingConfig):
+    """The virtual teacher: a teacher algorithm on the expert data (``oracle``: the ideal tracker).
+
+    The training fields are :class:`TeacherTrainingConfig`'s; the board is the pipeline's.
+    """
+
+    kind: str = Field("gail", description="a teacher algorithm (the registry's names) or oracle")
+    card: bool = Field(True, description="write the teacher's quality card (tracking, discriminator AUC)")
+    card_episodes: int = Field(10, ge=1)
+    card_discriminator_steps: int = Field(2000, ge=1)
+
+    @field_validator("kind")
+    @classmethod
+    def _known_kind(cls, value: str) -> str:
+        kinds = teacher_kinds()
+        name = value.strip().lower()
+        if name not in kinds:
+            raise ValueError(f"teacher kind {value!r}: expected one of {', '.join(kinds)}")
+        return name
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_board(cls, data: Any) -> Any:
+        if isinstance(data, dict) and "env" in data:
+            raise ValueError("teacher.env: the pipeline sets the teacher's board (its modality is the top-level modality)")
+        return data
+
+    def training_config(self, modality: str) -> TeacherTrainingConfig:
+        """The :class:`TeacherTrainingConfig` of this stage for the expert data's ``modality``."""
+        fields = {name: getattr(self, name) for name in TeacherTrainingConfig.model_fields if name != "env"}
+        return TeacherTrainingConfig(**fields, env=TeacherEnvConfig.model_validate({"coupling": {"modality": modality}}))
+
+    def stamp_data(self) -> dict[str, Any]:
+        """The stage's part of the config, as its stamp key covers it (no board: that is the modality)."""
+        return self.model_dump(mode="json", exclude={"env"})
+
+
+BOARD_SHORTHANDS: tuple[str, ...] = ("task", "noise", "step_scale", "offset", "task_options")
+"""Board (``env``) fields a ``[learners]`` table may write at its top level."""
+
+
+class LearnersStageConfig(LearnerRunConfig):
+    """The learners (``conbots train-learner``) in both conditions: a :class:`LearnerRunConfig` whose
+    teacher and modality the pipeline sets. Defaults differ in one place: ``units`` 10 (the paper's)."""
+
+    units: int = Field(10, ge=1, le=10_000)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _board_shorthands(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        for name in ("teacher", "env"):
+            if name in data:
+                raise ValueError(f"learners.{name}: set by the pipeline (the trained teacher, the top-level modality)")
+        board = {name: data[name] for name in BOARD_SHORTHANDS if name in data}
+        rest = {key: value for key, value in data.items() if key not in board}
+        return {**rest, "env": board} if board else rest
+
+    def run_config(self, teacher_spec: str, modality: str) -> LearnerRunConfig:
+        """The :class:`LearnerRunConfig` of the stage, with the trained teacher and the modality."""
+        data = self.to_data()
+        data["env"] = {**data["env"], "coupling": {"modality": modality}}
+        return LearnerRunConfig.model_validate({**data, "teacher": teacher_spec})
+
+
+class EvaluationStageConfig(StrictModel):
+    """``conbots evaluate`` on each task."""
+
+    tasks: tuple[str, ...] = ("fc", "wesl")
+    episodes: int | None = Field(None, ge=1, description="episodes per task (default: each task's full set, FC 50, WESL 26)")
+    seed: int = Field(0, ge=0)
+
+    @field_validator("tasks")
+    @classmethod
+    def _some_task(cls, value: tuple[str, ...]) -> tuple[str, ...]:
+        if not value:
+            raise ValueError("expected at least one task")
+        return tuple(dict.fromkeys(name.lower() for name in value))
+
+
+class ReportStageConfig(StrictModel):
+    """``conbots report`` options."""
+
+    equal_var: bool = False
+    outliers: Literal["none", "tukey"] = "none"
+
+
+class ReproduceConfig(StrictModel):
+    """One ``conbots reproduce`` pipeline (a config file's top level)."""
+
+    name: str = "custom"
+    description: str = ""
+    modality: Modality = Field("LH", description="HH, LL, HL or LH (first letter: on the teacher); the paper's main one is LH")
+    recordings: RecordingsConfig = Field(default_factory=RecordingsConfig)
+    teacher: TeacherStageConfig = Field(default_factory=TeacherStageConfig)
+    learners: LearnersStageConfig = Field(default_factory=LearnersStageConfig)
+    evaluation: EvaluationStageConfig = Field(default_factory=EvaluationStageConfig)
+    report: ReportStageConfig = Field(default_factory=ReportStageConfig)
+
+
+# --------------------------------------------------------------------------------------------
+# Presets (TOML files, package data)
+
+
+def preset_names() -> tuple[str, ...]:
+    """The presets shipped with conbots (the ``.toml`` files of :data:`PRESETS_PACKAGE`), sorted."""
+    folder = resources.files(PRESETS_PACKAGE)
+    return tuple(sorted(entry.name.removesuffix(".toml") for entry in folder.iterdir() if entry.name.endswith(".toml")))
+
+
+def preset_path(name: str) -> Path:
+    """The file of preset ``name``; :class:`ConbotsError` naming the presets when there is none."""
+    names = preset_names()
+    if name not in names:
+        raise ConbotsError(f"--preset {name!r}: expected one of {', '.join(names)}")
+    return Path(str(resources.files(PRESETS_PACKAGE).joinpath(f"{name}.toml")))
+
+
+def preset_config(name: str) -> ReproduceConfig:
+    """The validated preset ``name``."""
+    return build_config(ReproduceConfig, preset_path(name))
+
+
+def load_config(
+    preset: str | None = None,
+    path: str | Path | None = None,
+    *,
+    recordings: str | Path | None = None,
+    archive: str | Path | None = None,
+) -> ReproduceConfig:
+    """The pipeline config: a preset (default ``quick``) or a file (not both), with
+    ``--recordings`` / ``--archive`` overriding the recordings source."""
+    if preset is not None and path is not None:
+        raise ConbotsError("give --preset or --config, not both")
+    if recordings is not None and archive is not None:
+        raise ConbotsError("give --recordings or --archive, not both")
+    overrides: dict[str, Any] = {}
+    if recordings is not None:
+        overrides = {"recordings.source": "file", "recordings.path": str(recordings)}
+    if archive is not None:
+        overrides = {"recordings.source": "archive", "recordings.path": str(archive)}
+    source = Path(path) if path is not None else preset_path(preset or "quick")
+    return build_config(ReproduceConfig, source, **overrides)
+
+
+__all__ = [
+    "EvaluationStageConfig",
+    "LearnersStageConfig",
+    "ORACLE",
+    "RecordingsConfig",
+    "ReportStageConfig",
+    "ReproduceConfig",
+    "TeacherStageConfig",
+    "load_config",
+    "preset_config",
+    "preset_names",
+    "preset_path",
+    "teacher_kinds",
+]
