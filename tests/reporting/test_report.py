@@ -14,11 +14,16 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+import conbots_wesl
+from conbots_wesl.figure import letter_drawings
 from PIL import Image as PILImage
 
 from conbots_cli.analysis import paper_numbers
 from conbots_cli.tasks import get_task
 from conbots_cli.reporting import report
+from conbots_cli.reporting.task_figure import figure_input
+from conbots_cli.runtime.jsonsafe import json_ready
+from conbots_cli.runtime.text import format_p
 from conbots_cli.analysis import stats
 from conbots_cli.cli import main
 from conbots_cli.runtime.config import build_config
@@ -118,7 +123,7 @@ def test_markdown_h1_tables_hold_the_runs_medians(built: report.ReportResult, ru
         for j in range(UNITS):
             line = (
                 f"| {j + 1} | {np.median(alone[:, j]):.3f} | {np.median(conn[:, j]):.3f} | "
-                f"{report._p(h1[j].p_value)} | {h1[j].statistic:.2f} |"
+                f"{format_p(h1[j].p_value)} | {h1[j].statistic:.2f} |"
             )
             assert line in text, line
     assert "in the form of the paper's Table 2" in text and "in the form of the paper's Table 3" in text
@@ -174,8 +179,10 @@ def test_provenance_config_seeds_teacher_versions(built: report.ReportResult, ru
 def test_wesl_figure_uses_the_stored_paths_and_scores(run_dir: Path, built: report.ReportResult):
     analysis = next(a for a in built.analyses if a.task == "wesl")
     scores = report.load_run(run_dir)
-    drawings, unit, note = report._letter_drawings(scores, analysis, ["a", "c"])
-    assert note is None and unit == UNITS
+    data = figure_input(scores, analysis, ["a", "c"])
+    assert not isinstance(data, str) and data.unit == UNITS
+    unit = data.unit
+    drawings = letter_drawings(data, conbots_wesl.episode_letters("evaluate", len(data.targets), 0))
     assert [d.name for d in drawings] == ["a", "c"]
     rows = scores_rows(run_dir)
     for d in drawings:
@@ -272,7 +279,7 @@ def test_robustness_section_values(tmp_path: Path):
     assert "| 4 | normal | 4 | 0.510 | 0.810 | 0.300 |" in md
     conn, alone = [0.8005, 0.8105, 0.8205], [0.5005, 0.5105, 0.5205]
     p = stats.compare(conn, alone, hypothesis="robustness").p_value
-    assert f"| 4 | normal | 4 | 0.510 | 0.810 | 0.300 | {report._p(p)} | 3 / 3 | 0.62 | 0.91 |" in md
+    assert f"| 4 | normal | 4 | 0.510 | 0.810 | 0.300 | {format_p(p)} | 3 / 3 | 0.62 | 0.91 |" in md
     assert "paper: mean 0.258, SD 0.050" in md
     assert report.robustness_section(tmp_path / "absent") is None
     with pytest.raises(ConbotsError, match="noise_level"):
@@ -324,7 +331,7 @@ def test_hand_made_table_matrices_and_hypotheses(tmp_path: Path):
     assert analysis.learners == {"connected": [0, 1, 2, 3], "alone": [0, 1, 2]}
     assert any("learner(s) 3 lack some unit" in note for note in analysis.notes)
     conn = np.array([[0.4 + 0.05 * u + 0.01 * i for u in (1, 2, 3)] for i in range(4)])
-    assert analysis.hypotheses["H2"]["statistic"] == pytest.approx(stats.h2_auc(conn, expected).statistic)
+    assert analysis.hypotheses.results["H2"].statistic == pytest.approx(stats.h2_auc(conn, expected).statistic)
     assert analysis.baseline == {"connected": pytest.approx(0.415), "alone": pytest.approx(0.215)}  # learner 3 has unit 0
     result = report.build_report(root, tmp_path / "out")
     text = result.markdown.read_text(encoding="utf-8")
@@ -359,7 +366,7 @@ def test_renderers_escape_and_link(tmp_path: Path):
     page = report.render_html(blocks, "t")
     assert "<h1>T &lt;x&gt;</h1>" in page and "<strong>b</strong>" in page and "<code>c</code>" in page
     assert "&lt;b&gt;" in page and "<pre>x &lt; y</pre>" in page and "data:image/png;base64,iVBOR" in page
-    assert report._json_safe({"a": [float("nan"), float("-inf"), np.float64(1.5)]}) == {"a": ["nan", "-inf", 1.5]}
+    assert json_ready({"a": [float("nan"), float("-inf"), np.float64(1.5)]}) == {"a": ["nan", "-inf", 1.5]}
 
 
 def test_h3_threshold_and_h4_unit_overrides_reach_the_tests_and_are_stated(run_dir: Path, tmp_path: Path, capsys):

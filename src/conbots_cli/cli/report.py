@@ -68,7 +68,7 @@ def register(app: typer.Typer) -> None:
             )
         for analysis in result.analyses:
             console.print(f"[bold]{analysis.task.upper()} ({analysis.modality})[/]")
-            for line in (analysis.hypotheses or {}).get("summary", ["not testable"]):
+            for line in analysis.hypotheses.summary() if analysis.hypotheses else ["not testable"]:
                 console.print("  " + escape(line))
         for note in result.notes:
             console.print(f"[yellow]note:[/] {escape(note)}")

@@ -9,14 +9,15 @@ Conventions, the same in every figure:
 
 Inputs are plain arrays: ``curves[modality][condition]`` is a ``(n_learners, n_units)`` array of
 per-learner scores (the mean over a unit's evaluation episodes), condition ``"connected"`` or
-``"alone"``. Nothing here reads run folders; :mod:`conbots_cli.reporting.report` does that.
+``"alone"``. Nothing here reads run folders; :mod:`conbots_cli.reporting.report` does that. Only
+task-neutral figures live here; a task draws its own (e.g. WESL's letters) through the
+``conbots_task_figure`` hook, and may reuse :func:`box_panel` and :func:`legend_handles`.
 """
 
 from __future__ import annotations
 
 import io
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -27,7 +28,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
-from numpy.typing import ArrayLike, NDArray  # noqa: E402
+from numpy.typing import ArrayLike  # noqa: E402
 
 from conbots_cli.runtime.io import atomic_path  # noqa: E402
 from conbots_cli.board.config import CONDITIONS
@@ -49,29 +50,13 @@ __all__ = [
     "CONDITIONS",
     "CONDITION_COLORS",
     "CONDITION_LABELS",
-    "LetterDrawing",
+    "TARGET_COLOR",
+    "box_panel",
     "learning_curves_figure",
-    "letters_figure",
+    "legend_handles",
     "png_bytes",
     "save_figure",
-    "wesl_figure",
 ]
-
-
-@dataclass(frozen=True)
-class LetterDrawing:
-    """One letter for the Figure 3 grid: the target and each condition's drawn path with its score.
-
-    ``target`` and the paths are ``(T, 2)`` board coordinates; ``paths`` / ``similarity`` /
-    ``distance`` are keyed by condition; ``who`` names the learner per condition (e.g. "seed 3").
-    """
-
-    name: str
-    target: NDArray[np.float64]
-    paths: Mapping[str, NDArray[np.float64]]
-    similarity: Mapping[str, float]
-    distance: Mapping[str, float]
-    who: Mapping[str, str]
 
 
 def save_figure(fig: Figure, path: str | Path) -> Path:
@@ -91,14 +76,15 @@ def png_bytes(fig: Figure) -> bytes:
     return buffer.getvalue()
 
 
-def _legend_handles(conditions: Sequence[str]) -> list[Patch]:
+def legend_handles(conditions: Sequence[str]) -> list[Patch]:
+    """One legend patch per condition, in the conditions' colours."""
     return [
         Patch(facecolor=CONDITION_COLORS[c], edgecolor="black", alpha=0.75, label=CONDITION_LABELS[c])
         for c in conditions
     ]
 
 
-def _box_panel(
+def box_panel(
     ax: plt.Axes, series: Mapping[str, ArrayLike], title: str, *, ylabel: str = SIMILARITY_LABEL,
     ylim: tuple[float, float] | None = (-0.02, 1.02),
 ) -> None:
@@ -161,95 +147,19 @@ def learning_curves_figure(
         series = curves[modality]
         counts = ", ".join(f"n{'+' if c == 'connected' else '−'}={np.asarray(series[c]).shape[0]}"
                            for c in CONDITIONS if c in series)
-        _box_panel(axes[0][col], series, f"{task.upper()}, modality {modality} ({counts})")
+        box_panel(axes[0][col], series, f"{task.upper()}, modality {modality} ({counts})")
         if distances:
-            _box_panel(axes[1][col], distances[modality], f"{task.upper()}, modality {modality}: raw distance",
+            box_panel(axes[1][col], distances[modality], f"{task.upper()}, modality {modality}: raw distance",
                        ylabel="Fréchet distance (board units)", ylim=None)
             axes[0][col].set_xlabel("")
         if col:
             for row in range(rows):
                 axes[row][col].set_ylabel("")
     present = [c for c in CONDITIONS if any(c in curves[m] for m in modalities)]
-    axes[0][-1].legend(handles=_legend_handles(present), loc="best", fontsize=8, framealpha=0.9)
+    axes[0][-1].legend(handles=legend_handles(present), loc="best", fontsize=8, framealpha=0.9)
     title = f"Learning curves on {task.upper()}: per-learner mean similarity per game unit"
     fig.suptitle(title + (" (top) and raw Fréchet distance (bottom)" if distances else ""), fontsize=11)
     fig.tight_layout()
     return fig
 
 
-def _letter_cell(ax: plt.Axes, drawing: LetterDrawing, condition: str | None) -> None:
-    target = np.asarray(drawing.target, dtype=np.float64)
-    ax.plot(target[:, 0], target[:, 1], color=TARGET_COLOR, linestyle="--" if condition else "-",
-            linewidth=1.0 if condition else 1.8, alpha=0.8 if condition else 1.0)
-    ax.plot(target[0, 0], target[0, 1], marker="o", markersize=3, color=TARGET_COLOR)
-    points = [target]
-    if condition is not None:
-        path = np.asarray(drawing.paths[condition], dtype=np.float64)
-        ax.plot(path[:, 0], path[:, 1], color=CONDITION_COLORS[condition], linewidth=1.6)
-        points.append(path)
-        ax.text(0.97, 0.97, f"s={drawing.similarity[condition]:.2f}\nd_F={drawing.distance[condition]:.1f}",
-                transform=ax.transAxes, ha="right", va="top", fontsize=7,
-                bbox={"boxstyle": "round,pad=0.2", "facecolor": "white", "alpha": 0.8, "edgecolor": "none"})
-    every = np.vstack(points)
-    low, high = every.min(axis=0), every.max(axis=0)
-    centre, half = (low + high) / 2, max(float((high - low).max()) / 2, 2.0) * 1.12
-    ax.set_xlim(centre[0] - half, centre[0] + half)
-    ax.set_ylim(centre[1] - half, centre[1] + half)
-    ax.set_aspect("equal")
-    ax.tick_params(labelsize=6)
-
-
-def _letters_grid(fig: Figure, grid, drawings: Sequence[LetterDrawing]) -> None:
-    """Rows: target, connected learner, not connected learner; one column per letter."""
-    rows: list[str | None] = [None, *[c for c in CONDITIONS if all(c in d.paths for d in drawings)]]
-    sub = grid.subgridspec(len(rows), len(drawings), wspace=0.25, hspace=0.3)
-    for j, drawing in enumerate(drawings):
-        for i, condition in enumerate(rows):
-            ax = fig.add_subplot(sub[i, j])
-            _letter_cell(ax, drawing, condition)
-            if i == 0:
-                ax.set_title(f"'{drawing.name}'", fontsize=9)
-            if j == 0:
-                label = "target" if condition is None else f"{CONDITION_LABELS[condition]}\n{drawing.who[condition]}"
-                ax.set_ylabel(f"{label}\ny (board units)", fontsize=7)
-            if i == len(rows) - 1:
-                ax.set_xlabel("x (board units)", fontsize=7)
-    handles = [plt.Line2D([], [], color=TARGET_COLOR, linestyle="--", label="target letter")]
-    handles += [plt.Line2D([], [], color=CONDITION_COLORS[c], linewidth=1.6, label=CONDITION_LABELS[c])
-                for c in rows if c is not None]
-    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
-
-
-def letters_figure(drawings: Sequence[LetterDrawing], unit: int) -> Figure:
-    """The paper's Figure 3 (B) alone: target letters and two learners' drawings with scores."""
-    if not drawings:
-        raise ValueError("letters_figure: no letter to draw")
-    fig = plt.figure(figsize=(1.7 * len(drawings) + 0.8, 5.6))
-    grid = fig.add_gridspec(1, 1, bottom=0.12)
-    _letters_grid(fig, grid[0, 0], drawings)
-    fig.suptitle(f"WESL letters after game unit {unit} (s = similarity, d_F = Fréchet distance, board units)",
-                 fontsize=10)
-    return fig
-
-
-def wesl_figure(
-    curve: Mapping[str, ArrayLike], drawings: Sequence[LetterDrawing], *, modality: str, unit: int
-) -> Figure:
-    """The paper's Figure 3: (A) the WESL learning curve, (B) the letters grid.
-
-    ``curve[condition]`` is ``(n_learners, n_units)``; ``drawings`` come from one connected and one
-    not connected learner at game ``unit``.
-    """
-    if not drawings:
-        raise ValueError("wesl_figure: no letter to draw")
-    fig = plt.figure(figsize=(4.8 + 1.6 * len(drawings), 5.4))
-    outer = fig.add_gridspec(1, 2, width_ratios=[4.2, 1.6 * len(drawings)], wspace=0.18, bottom=0.14)
-    ax = fig.add_subplot(outer[0, 0])
-    _box_panel(ax, curve, f"(A) WESL learning curve, {modality}")
-    present = [c for c in CONDITIONS if c in curve]
-    ax.legend(handles=_legend_handles(present), loc="best", fontsize=8, framealpha=0.9)
-    _letters_grid(fig, outer[0, 1], drawings)
-    fig.text(0.62, 0.915, f"(B) letters drawn after game unit {unit}", ha="center", fontsize=10)
-    fig.suptitle("Learner performance on WESL (s = similarity, d_F = Fréchet distance in board units)",
-                 fontsize=11, y=1.02)
-    return fig

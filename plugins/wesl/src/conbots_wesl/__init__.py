@@ -58,7 +58,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from conbots_cli.tasks import PluginError, Score, TaskInfo, hookimpl, score_shape
+from conbots_cli.tasks import PluginError, Score, TaskFigureInput, TaskInfo, hookimpl, score_shape
 
 from .glyphs import (
     ALPHABET,
@@ -136,6 +136,18 @@ def conbots_task_score(task: str, path: FloatArray, target: FloatArray) -> Score
     return score_shape(path, target)
 
 
+@hookimpl
+def conbots_task_figure(task: str, figure_input: TaskFigureInput) -> Any:
+    """The paper's Figure 3 (learning curve and letters) of a run, or ``None`` when no letter's
+    paths were stored (:func:`conbots_wesl.figure.task_figure`)."""
+    if task != TASK_NAME:
+        return None
+    from . import figure  # matplotlib is slow to import; the core loads plugins at CLI start-up
+
+    names = episode_letters("evaluate", len(figure_input.targets), 0)
+    return figure.task_figure(figure_input, names)
+
+
 __all__ = [
     "ALPHABET",
     "EVALUATION_SIZE",
@@ -148,6 +160,7 @@ __all__ = [
     "TASK_NAME",
     "build_letter",
     "conbots_task_episodes",
+    "conbots_task_figure",
     "conbots_task_score",
     "conbots_tasks",
     "episode_letters",

@@ -1,0 +1,99 @@
+"""The two renderers of the document model: Markdown (figures linked) and self-contained HTML."""
+
+from __future__ import annotations
+
+import base64
+import html
+import re
+from collections.abc import Sequence
+from pathlib import Path
+
+from conbots_cli.reporting.document import Block, Bullets, Code, Heading, Image, Para, Table
+
+
+def _md_cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def render_markdown(blocks: Sequence[Block], relative_to: Path) -> str:
+    """Markdown of ``blocks``; images link to their files relative to ``relative_to``."""
+    out: list[str] = []
+    for block in blocks:
+        if isinstance(block, Heading):
+            out.append("#" * block.level + " " + block.text)
+        elif isinstance(block, Para):
+            out.append(block.text)
+        elif isinstance(block, Bullets):
+            out.append("\n".join(f"- {item}" for item in block.items))
+        elif isinstance(block, Table):
+            lines = []
+            if block.caption:
+                lines.append(f"*{block.caption}*")
+                lines.append("")
+            lines.append("| " + " | ".join(_md_cell(h) for h in block.header) + " |")
+            lines.append("|" + "|".join("---" for _ in block.header) + "|")
+            lines += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in block.rows]
+            out.append("\n".join(lines))
+        elif isinstance(block, Image):
+            rel = block.path.relative_to(relative_to).as_posix()
+            out.append(f"![{block.caption}]({rel})\n\n*{block.caption}*")
+        elif isinstance(block, Code):
+            out.append("```\n" + block.text.rstrip("\n") + "\n```")
+    return "\n\n".join(out) + "\n"
+
+
+_INLINE = [(re.compile(r"\*\*(.+?)\*\*"), r"<strong>\1</strong>"), (re.compile(r"`(.+?)`"), r"<code>\1</code>"),
+           (re.compile(r"(?<![\w*])\*(?!\s)(.+?)(?<!\s)\*(?![\w*])"), r"<em>\1</em>")]
+
+
+def _inline_html(text: str) -> str:
+    escaped = html.escape(text, quote=False)
+    for pattern, replacement in _INLINE:
+        escaped = pattern.sub(replacement, escaped)
+    return escaped
+
+
+_CSS = """
+body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;max-width:1150px;margin:2em auto;padding:0 1em;color:#222;line-height:1.45}
+h1,h2,h3{color:#123}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:1.8em}
+table{border-collapse:collapse;margin:.6em 0 1.2em;font-size:.9em}th,td{border:1px solid #bbb;padding:.25em .55em;text-align:right}
+th{background:#eef2f5}td:first-child,th:first-child{text-align:left}caption{caption-side:top;text-align:left;font-style:italic;padding:.3em 0}
+figure{margin:1em 0}figure img{max-width:100%;border:1px solid #ddd}figcaption{font-style:italic;font-size:.9em}
+pre{background:#f6f8fa;padding:.8em;overflow:auto;font-size:.82em}code{background:#f6f8fa;padding:0 .2em}
+"""
+
+
+def render_html(blocks: Sequence[Block], title: str) -> str:
+    """A self-contained HTML page of ``blocks``: inline styles, figures embedded as base64 PNG."""
+    body: list[str] = []
+    for block in blocks:
+        if isinstance(block, Heading):
+            body.append(f"<h{block.level}>{_inline_html(block.text)}</h{block.level}>")
+        elif isinstance(block, Para):
+            body.append(f"<p>{_inline_html(block.text)}</p>")
+        elif isinstance(block, Bullets):
+            body.append("<ul>" + "".join(f"<li>{_inline_html(item)}</li>" for item in block.items) + "</ul>")
+        elif isinstance(block, Table):
+            caption = f"<caption>{_inline_html(block.caption)}</caption>" if block.caption else ""
+            head = "".join(f"<th>{_inline_html(h)}</th>" for h in block.header)
+            rows = "".join("<tr>" + "".join(f"<td>{_inline_html(c)}</td>" for c in row) + "</tr>" for row in block.rows)
+            body.append(f"<table>{caption}<thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>")
+        elif isinstance(block, Image):
+            data = base64.b64encode(block.path.read_bytes()).decode("ascii")
+            alt = html.escape(block.caption)
+            body.append(
+                f'<figure><img alt="{alt}" src="data:image/png;base64,{data}"/>'
+                f"<figcaption>{_inline_html(block.caption)}</figcaption></figure>"
+            )
+        elif isinstance(block, Code):
+            body.append(f"<pre>{html.escape(block.text)}</pre>")
+    return (
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\"/>\n"
+        f"<title>{html.escape(title)}</title>\n<style>{_CSS}</style>\n</head>\n<body>\n"
+        + "\n".join(body)
+        + "\n</body>\n</html>\n"
+    )
+
+
+
+__all__ = ["render_html", "render_markdown"]

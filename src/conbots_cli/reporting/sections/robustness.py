@@ -1,0 +1,168 @@
+"""The robustness section (the paper's Tables 4–5) from a robustness scores table.
+
+The numbers come from :mod:`conbots_cli.analysis.robustness_tables` (the computation ``conbots
+robustness`` uses too); this module reads the table, shows the rows beside the paper's and keeps
+the data for report.json.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from conbots_cli.analysis import paper_numbers
+from conbots_cli.analysis.robustness_tables import Row, make_row, summarize
+from conbots_cli.analysis.stats import ttest_name
+from conbots_cli.errors import ConbotsError
+from conbots_cli.reporting.document import Block, Heading, Para, Table
+from conbots_cli.reporting.run_scores import learner_matrix, read_scores
+from conbots_cli.runtime.text import format_number as num
+from conbots_cli.runtime.text import format_p
+
+ROBUSTNESS_DIR = "robustness"
+ROBUSTNESS_UNITS: tuple[int, ...] = (4, 5)
+"""The paper's game units of Tables 4–5."""
+
+Columns = dict[str, NDArray[Any]]
+
+
+def find_robustness(run: Path, robustness: str | Path | None) -> Path | None:
+    """``robustness`` (checked to exist), else ``RUN/robustness`` when it holds a scores table."""
+    if robustness is not None:
+        path = Path(robustness)
+        if not path.exists():
+            raise ConbotsError(f"--robustness {path}: not found")
+        return path
+    default = run / ROBUSTNESS_DIR
+    return default if (default / "scores.parquet").is_file() or (default / "scores.csv").is_file() else None
+
+
+def _read(source: Path) -> tuple[Columns, Path, str | None]:
+    """The table's columns (only the ``teacher``-coupled rows when there are any), its path, the coupling."""
+    columns, path = read_scores(source)
+    for name in ("noise", "noise_level"):
+        if name not in columns:
+            raise ConbotsError(f"{path}: a robustness table needs the column {name}")
+    columns["noise_level"] = columns["noise_level"].astype(np.float64)
+    coupling = "teacher" if "teacher" in set(columns["coupling"].tolist()) else None
+    if coupling is not None:
+        keep = columns["coupling"] == coupling
+        columns = {k: v[keep] for k, v in columns.items()}
+    return columns, path, coupling
+
+
+def _per_learner(columns: Columns, task: str, condition: str, unit: int, extra: dict[str, Any]) -> list[tuple[float, float]]:
+    """Per learner (similarity, distance), means over the episodes of one setting and unit."""
+    sim = learner_matrix(columns, task=task, condition=condition, units=[unit], extra=extra)[1][:, 0]
+    dist = learner_matrix(columns, task=task, condition=condition, units=[unit], extra=extra, value="distance")[1][:, 0]
+    return list(zip(sim.tolist(), dist.tolist()))
+
+
+def _row_data(row: Row, alone: list[tuple[float, float]], conn: list[tuple[float, float]], test_name: str) -> dict[str, Any]:
+    both = bool(alone and conn)
+    return {
+        "task": row.task, "noise": row.noise_type, "noise_level": row.noise_level, "unit": row.unit,
+        "mean_alone": row.mean_alone, "mean_connected": row.mean_connected,
+        "median_alone": float(np.median([s for s, _ in alone])) if alone else math.nan,
+        "median_connected": float(np.median([s for s, _ in conn])) if conn else math.nan,
+        "improvement": row.improvement, "p_value": row.p_value if both else None, "test": test_name,
+        "n_connected": row.n_connected, "n_alone": row.n_alone,
+    }
+
+
+def _summary_para(task: str, summary: dict[str, Any]) -> Para:
+    imp = summary["improvement"]
+    line = (f"{task.upper()} improvement (mean connected − mean not connected, similarity points) over "
+            f"{summary['rows']} comparisons: mean {imp['mean']:.3f}, SD {imp['sd']:.3f} (ddof 0), min "
+            f"{imp['min']:.3f}, max {imp['max']:.3f}")
+    ps = paper_numbers.ROBUSTNESS_SUMMARY.get(task)
+    if ps:
+        line += (f"; the paper: mean {ps['mean_improvement_pct'] / 100:.3f}, SD {ps['sd']:.3f}, min "
+                 f"{ps['min_improvement_pct'] / 100:.3f}, max {ps['max_improvement_pct'] / 100:.3f} (its scale).")
+    return Para(line)
+
+
+def _task_blocks(columns: Columns, task: str, units: Sequence[int], equal_var: bool,
+                 data: dict[str, Any]) -> list[Block]:
+    """The Table 4/5-form table of one task and its improvement summary (appends to ``data``)."""
+    paper = {(r.noise_type, float(r.noise_level), r.unit): r for r in paper_numbers.ROBUSTNESS_TABLES.get(task, ())}
+    settings = sorted({(str(n), float(lv)) for n, lv, t in zip(columns["noise"], columns["noise_level"], columns["task"])
+                       if t == task}, key=lambda setting: (setting[1], setting[0]))
+    rows, computed = [], []
+    for noise, level in settings:
+        extra = {"noise": noise, "noise_level": level}
+        for unit in units:
+            conn = _per_learner(columns, task, "connected", unit, extra)
+            alone = _per_learner(columns, task, "alone", unit, extra)
+            if not conn and not alone:
+                continue
+            row = make_row(task, level, noise, unit, alone, conn, equal_var=equal_var)
+            both = bool(conn and alone)
+            computed.append(row)
+            pr = paper.get((noise, level, unit))
+            rows.append((f"{level:g}", noise, str(unit), num(row.mean_alone), num(row.mean_connected),
+                         num(row.improvement) if both else "—", format_p(row.p_value) if both else "—",
+                         f"{len(conn)} / {len(alone)}",
+                         num(pr.not_connected, ".2f") if pr else "—", num(pr.connected, ".2f") if pr else "—"))
+            data["rows"].append(_row_data(row, alone, conn, ttest_name(equal_var)))
+    number = paper_numbers.table_number("robustness", task) or "4–5"
+    blocks: list[Block] = [Table(
+        ("noise level", "noise type", "game unit", "run: not connected", "run: connected", "run: improvement",
+         "run: p", "n+ / n−", "paper: not connected", "paper: connected"),
+        tuple(rows),
+        f"{task.upper()}: in the form of the paper's Table {number} (run: conbots scale, means over learners; "
+        "paper: the paper's scale). The paper calls the noise level 'variance'; it is the standard deviation.",
+    )]
+    summary = summarize(computed)
+    if summary["rows"]:
+        blocks.append(_summary_para(task, summary))
+        imp = summary["improvement"]
+        data["improvement"][task] = {"mean": imp["mean"], "sd": imp["sd"], "min": imp["min"], "max": imp["max"],
+                                     "n": summary["rows"]}
+    return blocks
+
+
+def robustness_section(
+    source: str | Path | None, *, equal_var: bool = False, units: Sequence[int] | None = None
+) -> tuple[list[Block], dict[str, Any]] | None:
+    """The robustness section (the paper's Tables 4–5), or ``None`` when there is nothing to show.
+
+    Expected input (``docs/report.md``): a folder holding ``scores.parquet`` or ``scores.csv`` (or
+    such a file itself) in the schema of ``conbots evaluate``'s scores table
+    (:data:`conbots_cli.reporting.run_scores.REQUIRED_COLUMNS`) plus the columns ``noise``
+    (``normal``/``uniform``/…) and ``noise_level``, which name each setting of the sweep: one row
+    per (setting, learner, seed, condition, modality, unit, task, episode). ``conbots robustness``
+    writes exactly this (``OUT/scores.parquet``); the concatenated scores tables of one learner run
+    per setting work too. ``units`` defaults to the paper's game units 4 and 5
+    (:data:`ROBUSTNESS_UNITS`) where the table has them, else every unit it has. Rows evaluated
+    with the teacher attached (``coupling = teacher``) are used when there are any, else all rows.
+
+    Per (task, noise, level, unit): the mean (and median) over learners of the per-learner mean
+    similarity per condition, the t-test's p and the paper's values beside them; then the paper's
+    summary of the improvement (:func:`conbots_cli.analysis.robustness_tables.summarize`: mean, SD
+    with ddof 0, min, max).
+    """
+    if source is None or not Path(source).exists():
+        return None
+    columns, path, coupling = _read(Path(source))
+    data: dict[str, Any] = {"source": str(path), "coupling": coupling or "all", "rows": [], "improvement": {}}
+    present = sorted(set(columns["unit"].tolist()))
+    if units is None:
+        units = [u for u in ROBUSTNESS_UNITS if u in present] or present
+    blocks: list[Block] = [
+        Heading(2, "Robustness (noise type × noise level)"),
+        Para(f"From `{path}`: per setting and game unit, the mean over learners of the per-learner mean "
+             f"similarity (conbots scale), {ttest_name(equal_var)} of connected vs not connected; the paper's "
+             "Tables 4–5 beside them (its scale)."),
+    ]
+    for task in list(dict.fromkeys(columns["task"].tolist())):
+        blocks += _task_blocks(columns, task, units, equal_var, data)
+    return blocks, data
+
+
+__all__ = ["ROBUSTNESS_DIR", "ROBUSTNESS_UNITS", "find_robustness", "robustness_section"]

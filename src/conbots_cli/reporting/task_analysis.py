@@ -1,0 +1,143 @@
+"""One (task, modality) of a run: per-learner score matrices per condition and the hypotheses.
+
+For one (task, modality, coupling, condition), learner ``i``'s value at game unit ``u`` is the
+mean similarity over that unit's evaluation episodes; the matrix ``(n_learners, n_units)`` over
+units ``1..U`` goes to :func:`conbots_cli.analysis.hypotheses.run_hypotheses` with the task's own
+H3 threshold and H4 convergence unit (:class:`conbots_cli.tasks.TaskInfo`). Unit 0 (the
+untrained learner, when the run saved it) is kept as a baseline but is not part of any test: the
+paper counts game units from 1. A learner missing a unit is left out of that condition (with a note).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from conbots_cli.analysis.hypotheses import HypothesesReport, HypothesisOptions, HypothesisRegistry, run_hypotheses
+from conbots_cli.board.config import CONDITIONS
+from conbots_cli.reporting.run_scores import RunScores, learner_matrix
+from conbots_cli.tasks import get_task
+
+CONDITION_NAMES = {"connected": "connected", "alone": "not connected"}
+
+
+@dataclass
+class TaskAnalysis:
+    """Everything the report shows for one (task, modality): matrices, hypotheses and notes."""
+
+    task: str
+    modality: str
+    coupling: str
+    units: list[int]
+    learners: dict[str, list[int]]
+    similarity: dict[str, NDArray[np.float64]]
+    distance: dict[str, NDArray[np.float64]]
+    baseline: dict[str, float | None]
+    """Median per-learner similarity at unit 0 (untrained), per condition, when present."""
+    baseline_distance: dict[str, float | None]
+    """Median per-learner raw Fréchet distance at unit 0, per condition, when present."""
+    threshold: float
+    convergence_unit: int
+    hypotheses: HypothesesReport | None
+    """Every registered hypothesis on the two conditions' similarity matrices (``None``: not testable)."""
+    episodes: int
+    notes: list[str] = field(default_factory=list)
+
+    def median(self, condition: str, unit_index: int, value: str = "similarity") -> float:
+        """Median over learners of ``value`` at the unit at position ``unit_index`` (nan: no learner)."""
+        data = (self.similarity if value == "similarity" else self.distance)[condition]
+        return float(np.median(data[:, unit_index])) if data.shape[0] else math.nan
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``tasks`` entry of report.json (numbers still to go through ``json_ready``)."""
+        return {
+            "task": self.task,
+            "modality": self.modality,
+            "coupling": self.coupling,
+            "units": self.units,
+            "episodes_per_unit": self.episodes,
+            "learners": self.learners,
+            "similarity": {c: m.tolist() for c, m in self.similarity.items()},
+            "distance": {c: m.tolist() for c, m in self.distance.items()},
+            "median_similarity": {c: [self.median(c, j) for j in range(len(self.units))] for c in self.similarity},
+            "median_distance": {c: [self.median(c, j, "distance") for j in range(len(self.units))] for c in self.distance},
+            "baseline_unit0_median_similarity": self.baseline,
+            "baseline_unit0_median_distance": self.baseline_distance,
+            "h3_threshold": self.threshold,
+            "h4_convergence_unit": self.convergence_unit,
+            "hypotheses": None if self.hypotheses is None else self.hypotheses.to_json(),
+            "notes": self.notes,
+        }
+
+
+def analyse_task(
+    scores: RunScores,
+    task: str,
+    modality: str,
+    *,
+    coupling: str = "teacher",
+    equal_var: bool = False,
+    outliers: str = "none",
+    threshold: float | None = None,
+    convergence_unit: int | None = None,
+    hypotheses: HypothesisRegistry | None = None,
+) -> TaskAnalysis:
+    """Per-learner matrices and the registered hypotheses for one task and modality.
+
+    ``threshold`` and ``convergence_unit`` override the task's own H3 threshold and H4
+    convergence unit (``None``: the plugin's values); ``hypotheses`` is the registry to run (default:
+    :func:`conbots_cli.analysis.hypotheses.get_hypotheses`).
+    """
+    columns = scores.columns
+    info = get_task(task).info
+    threshold = info.h3_threshold if threshold is None else float(threshold)
+    convergence_unit = info.h4_convergence_unit if convergence_unit is None else int(convergence_unit)
+    mask = (columns["task"] == task) & (columns["modality"] == modality) & (columns["coupling"] == coupling)
+    all_units = sorted(set(columns["unit"][mask].tolist()))
+    units = [u for u in all_units if u >= 1]
+    notes: list[str] = []
+    learners: dict[str, list[int]] = {}
+    similarity: dict[str, NDArray[np.float64]] = {}
+    distance: dict[str, NDArray[np.float64]] = {}
+    baseline: dict[str, float | None] = {}
+    baseline_distance: dict[str, float | None] = {}
+    episodes = len(set(columns["episode"][mask].tolist()))
+    for condition in CONDITIONS:
+        kept, matrix, dropped = learner_matrix(
+            columns, task=task, condition=condition, units=units, modality=modality, coupling=coupling
+        )
+        if not kept and not dropped:
+            continue
+        _, dmatrix, _ = learner_matrix(
+            columns, task=task, condition=condition, units=units, modality=modality, coupling=coupling, value="distance"
+        )
+        learners[condition], similarity[condition], distance[condition] = kept, matrix, dmatrix
+        if dropped:
+            notes.append(f"{CONDITION_NAMES[condition]}: learner(s) {', '.join(map(str, dropped))} lack some unit and are left out")
+        if 0 in all_units:
+            for target, value in ((baseline, "similarity"), (baseline_distance, "distance")):
+                _, zero, _ = learner_matrix(columns, task=task, condition=condition, units=[0], modality=modality,
+                                            coupling=coupling, value=value)
+                target[condition] = float(np.median(zero[:, 0])) if zero.shape[0] else None
+    result = None
+    if not units:
+        notes.append("no trained game unit (unit >= 1) in the scores table")
+    elif all(c in similarity and similarity[c].shape[0] >= 1 for c in CONDITIONS):
+        options = HypothesisOptions(threshold, convergence_unit, equal_var, outliers)  # type: ignore[arg-type]
+        result = run_hypotheses(similarity["connected"], similarity["alone"], options, task=task, registry=hypotheses)
+    else:
+        notes.append("the run lacks one of the two conditions: no hypothesis test")
+    if units and units != list(range(1, len(units) + 1)):
+        notes.append(f"game units {units} are not 1..U: the tests number them by position")
+    return TaskAnalysis(
+        task, modality, coupling, units, learners, similarity, distance, baseline, baseline_distance,
+        threshold, convergence_unit, result, episodes, notes,
+    )
+
+
+
+__all__ = ["CONDITION_NAMES", "TaskAnalysis", "analyse_task"]
