@@ -24,7 +24,7 @@ from conbots_cli.learners.seeds import derive_seed
 from conbots_cli.learners.training import train_run
 from conbots_cli.learners.units import unit_plan
 from conbots_cli.runtime.runs import RunLayout
-from conbots_cli.teachers.policies import OracleTeacher
+from conbots_cli.teachers import OracleTeacher
 from reference_data import ARCHIVES
 
 HH = ARCHIVES / "HH_teacher.zip"

@@ -1,6 +1,6 @@
 """``conbots evaluate``: score every learner snapshot of a run on task episodes.
 
-Thin: parses the flags, shows progress, calls :func:`conbots_cli.evaluation.evaluate.evaluate_run` and prints
+Thin: parses the flags, shows progress, calls :func:`conbots_cli.evaluation.run_evaluation.evaluate_run` and prints
 the per-unit means per condition. See ``docs/learners.md``.
 """
 
@@ -13,8 +13,8 @@ from rich import box
 from rich.console import Console
 from rich.table import Table
 
-from conbots_cli.evaluation.evaluate import EvaluateSummary, evaluate_run
-from conbots_cli.runtime.runs import Event
+from conbots_cli.evaluation.run_evaluation import EvaluateSummary, evaluate_run
+from conbots_cli.runtime.executors import Event
 from conbots_cli.cli.train_learner import make_progress
 
 console = Console(highlight=False, soft_wrap=True)

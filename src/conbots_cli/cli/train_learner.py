@@ -1,6 +1,6 @@
 """``conbots train-learner``: train A2C learners with and without the teacher, unit by unit.
 
-Thin: parses the flags into :class:`conbots_cli.learners.training.LearnerRunConfig` (flags override the
+Thin: parses the flags into :class:`conbots_cli.learners.config.LearnerRunConfig` (flags override the
 ``--config`` file), shows progress and calls :func:`conbots_cli.learners.training.train_run`. See
 ``docs/learners.md``.
 """
@@ -16,8 +16,10 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from conbots_cli.runtime.config import build_config
-from conbots_cli.learners.training import LearnerRunConfig, train_run
-from conbots_cli.runtime.runs import ChainWork, Event
+from conbots_cli.learners.chains import ChainWork
+from conbots_cli.learners.config import LearnerRunConfig
+from conbots_cli.learners.training import train_run
+from conbots_cli.runtime.executors import Event
 
 console = Console(highlight=False, soft_wrap=True)
 

@@ -50,6 +50,7 @@ from conbots_cli.learners.config import LearnerRunConfig
 from conbots_cli.learners.protocol import LearnerState
 from conbots_cli.learners.seeds import torch_threads
 from conbots_cli.runtime import runs
+from conbots_cli.runtime.executors import Executor, run_ordered
 from conbots_cli.runtime.io import write_json_atomic
 from conbots_cli.runtime.versions import entry_point_version
 from conbots_cli.tasks import ENTRY_POINT_GROUP, get_task
@@ -193,6 +194,56 @@ class EvaluateSummary:
     """(task, coupling, condition, unit) → (mean similarity, mean distance, number of learners)."""
 
 
+def snapshot_checksums(layout: runs.RunLayout, config: LearnerRunConfig) -> tuple[dict[tuple[int, str, int], str], int]:
+    """The weights' SHA-256 of every complete snapshot in the run's scope, by (learner, condition,
+    unit), and how many snapshots of the scope are missing."""
+    shas: dict[tuple[int, str, int], str] = {}
+    missing = 0
+    for learner, condition in iter_chains(config.learners, config.conditions):
+        for unit in range(config.first_unit, config.units + 1):
+            try:
+                card = snapshots.read_card(layout.snapshot_stem(learner, condition, unit))
+            except ConbotsError:
+                missing += 1
+                continue
+            shas[learner, condition, unit] = card["weights"]["sha256"]
+    return shas, missing
+
+
+def plan_jobs(
+    layout: runs.RunLayout,
+    manifest: Mapping[str, Any],
+    config: LearnerRunConfig,
+    all_settings: Sequence[EvaluationSettings],
+    shas: Mapping[tuple[int, str, int], str],
+    teacher_spec: str,
+    force: bool,
+) -> tuple[list[EvalJob], int, int]:
+    """One :class:`EvalJob` per chain with snapshots whose part is not current (all of them with
+    ``force``); returns the jobs, the snapshot evaluations to do and those skipped."""
+    jobs, evaluated, skipped = [], 0, 0
+    for learner, condition in iter_chains(config.learners, config.conditions):
+        work = []
+        for settings in all_settings:
+            digest = settings.digest()
+            units = []
+            for unit in range(config.first_unit, config.units + 1):
+                sha = shas.get((learner, condition, unit))
+                if sha is None:
+                    continue
+                part = layout.part_path(settings.task, settings.coupling, learner, condition, unit)
+                if not force and part_is_current(part, sha, digest):
+                    skipped += 1
+                else:
+                    units.append(unit)
+            if units:
+                work.append((settings.model_dump(mode="json"), tuple(units)))
+                evaluated += len(units)
+        if work:
+            jobs.append(EvalJob(str(layout.root), dict(manifest["config"]), teacher_spec, learner, condition, tuple(work)))
+    return jobs, evaluated, skipped
+
+
 def evaluate_run(
     run_dir: str | Path,
     tasks: Sequence[str],
@@ -207,6 +258,7 @@ def evaluate_run(
     teacher: str | None = None,
     on_event: runs.Report | None = None,
     on_plan: Any = None,
+    executor: Executor | None = None,
 ) -> EvaluateSummary:
     """Score every snapshot of the run at ``run_dir`` on each of ``tasks`` (see module docstring).
 
@@ -247,41 +299,14 @@ def evaluate_run(
     for settings in all_settings:
         open_evaluation(layout, settings, config.env.offset, force)
 
-    shas: dict[tuple[int, str, int], str] = {}
-    missing = 0
-    for learner, condition in iter_chains(config.learners, config.conditions):
-        for unit in range(config.first_unit, config.units + 1):
-            try:
-                card = snapshots.read_card(layout.snapshot_stem(learner, condition, unit))
-            except ConbotsError:
-                missing += 1
-                continue
-            shas[learner, condition, unit] = card["weights"]["sha256"]
-
-    jobs, evaluated, skipped = [], 0, 0
-    data = manifest["config"]
-    for learner, condition in iter_chains(config.learners, config.conditions):
-        work = []
-        for settings in all_settings:
-            digest = settings.digest()
-            units = []
-            for unit in range(config.first_unit, config.units + 1):
-                sha = shas.get((learner, condition, unit))
-                if sha is None:
-                    continue
-                part = layout.part_path(settings.task, settings.coupling, learner, condition, unit)
-                if not force and part_is_current(part, sha, digest):
-                    skipped += 1
-                else:
-                    units.append(unit)
-            if units:
-                work.append((settings.model_dump(mode="json"), tuple(units)))
-                evaluated += len(units)
-        if work:
-            jobs.append(EvalJob(str(layout.root), data, teacher_spec, learner, condition, tuple(work)))
+    shas, missing = snapshot_checksums(layout, config)
+    jobs, evaluated, skipped = plan_jobs(layout, manifest, config, all_settings, shas, teacher_spec, force)
     if on_plan is not None:
         on_plan(evaluated)
-    runs.run_jobs(evaluate_chain, jobs, workers, on_event)
+    if executor is not None:
+        run_ordered(executor, evaluate_chain, jobs, on_event)
+    else:
+        runs.run_jobs(evaluate_chain, jobs, workers, on_event)
     tables, means = assemble_scores(layout, config, manifest)
     return EvaluateSummary(layout.root, evaluated, skipped, missing, tables, means)
 

@@ -40,93 +40,102 @@ def assemble_scores(
     layout: runs.RunLayout, config: LearnerRunConfig, manifest: Mapping[str, Any]
 ) -> tuple[list[Path], dict[tuple[str, str, str, int], tuple[float, float, int]]]:
     """Gather every current part of every evaluation in the run's scope into ``scores.parquet``,
-    ``scores.csv`` and one ``paths/<task>-<coupling>.npz`` per evaluation (float64, NaN-padded
-    ``paths`` ``(R, T_max, 2)`` with ``learner``, ``condition``, ``unit``, ``episode`` and
-    ``lengths`` per row, the ``targets`` ``(E, T_max, 2)`` and ``target_lengths``).
+    ``scores.csv`` and one ``paths/<task>-<coupling>.npz`` per evaluation (:func:`gather_evaluation`).
     Returns the files written and the per-unit means."""
+    columns: dict[str, list[Any]] = {name: [] for name in SCORE_COLUMNS}
+    written: list[Path] = []
+    directories = sorted(p for p in layout.evaluations_dir.glob("*") if (p / SETTINGS_FILE).is_file()) if layout.evaluations_dir.is_dir() else []
+    for directory in directories:
+        written.append(gather_evaluation(layout, config, directory, columns))
+    write_score_table(layout, columns)
+    written[:0] = [layout.scores_parquet, layout.scores_csv]
+    return written, unit_means(columns)
+
+
+def gather_evaluation(layout: runs.RunLayout, config: LearnerRunConfig, directory: Path, columns: dict[str, list[Any]]) -> Path:
+    """Append the rows of one evaluation folder's current parts to ``columns`` and write its paths
+    file ``paths/<task>-<coupling>.npz`` (float64, NaN-padded ``paths`` ``(R, T_max, 2)`` with
+    ``learner``, ``condition``, ``unit``, ``episode`` and ``lengths`` per row, the ``targets``
+    ``(E, T_max, 2)`` and ``target_lengths``); returns that file."""
+    try:
+        recorded = json.loads((directory / SETTINGS_FILE).read_text(encoding="utf-8"))
+        settings = EvaluationSettings.model_validate(recorded["settings"])
+    except (OSError, ValueError, KeyError, TypeError):
+        raise ConbotsError(f"{directory / SETTINGS_FILE}: unreadable; rerun conbots evaluate with --force") from None
+    digest = settings.digest()
+    targets = load_episodes(directory)
+    rows: dict[str, list[Any]] = {"learner": [], "condition": [], "unit": [], "episode": [], "lengths": [], "paths": []}
+    for learner, condition in iter_chains(config.learners, config.conditions):
+        chain_seed = derive_seed(config.seed, learner, condition, 0, "init", config.paired_seeds)
+        for unit in range(config.first_unit, config.units + 1):
+            try:
+                sha = snapshots.read_card(layout.snapshot_stem(learner, condition, unit))["weights"]["sha256"]
+            except ConbotsError:
+                continue
+            part = read_part(layout.part_path(settings.task, settings.coupling, learner, condition, unit))
+            if part is None or str(part["snapshot_sha"]) != sha or str(part["settings_digest"]) != digest:
+                continue
+            bounds = np.concatenate([[0], np.cumsum(part["lengths"])])
+            for episode in range(len(part["similarity"])):
+                row = {
+                    "learner": learner, "seed": chain_seed, "condition": condition, "modality": config.modality_label,
+                    "unit": unit, "steps": int(part["steps"]), "task": settings.task, "episode": episode,
+                    "similarity": float(part["similarity"][episode]), "distance": float(part["distance"][episode]),
+                    "coupling": settings.coupling, "noise": settings.noise.kind,
+                    "noise_level": float(settings.noise.effective_level),
+                }
+                for name in SCORE_COLUMNS:
+                    columns[name].append(row[name])
+                rows["learner"].append(learner)
+                rows["condition"].append(condition)
+                rows["unit"].append(unit)
+                rows["episode"].append(episode)
+                rows["lengths"].append(int(part["lengths"][episode]))
+                rows["paths"].append(part["points"][bounds[episode] : bounds[episode + 1]])
+    destination = layout.paths_dir / f"{settings.task}-{settings.coupling}.npz"
+    write_part(destination, paths_arrays(rows, targets.episodes))
+    return destination
+
+
+def paths_arrays(rows: Mapping[str, list[Any]], targets: Sequence[np.ndarray]) -> dict[str, np.ndarray]:
+    """The arrays of a paths file from the gathered ``rows`` and the evaluation's ``targets``."""
+    width = max([len(t) for t in targets] + rows["lengths"])
+    padded = np.full((len(rows["paths"]), width, 2), np.nan)
+    for index, path in enumerate(rows["paths"]):
+        padded[index, : len(path)] = path
+    target_array = np.full((len(targets), width, 2), np.nan)
+    for index, target in enumerate(targets):
+        target_array[index, : len(target)] = target
+    return {
+        "learner": np.asarray(rows["learner"], dtype=np.int64),
+        "condition": np.asarray(rows["condition"], dtype="<U16"),
+        "unit": np.asarray(rows["unit"], dtype=np.int64),
+        "episode": np.asarray(rows["episode"], dtype=np.int64),
+        "lengths": np.asarray(rows["lengths"], dtype=np.int64),
+        "paths": padded,
+        "targets": target_array,
+        "target_lengths": np.asarray([len(t) for t in targets], dtype=np.int64),
+    }
+
+
+def write_score_table(layout: runs.RunLayout, columns: Mapping[str, Sequence[Any]]) -> None:
+    """Write ``columns`` (:data:`SCORE_COLUMNS`) as ``scores.parquet`` and ``scores.csv``."""
     # pyarrow is imported here: it is only needed to write the tables, and slow to import
     import pyarrow as pa
     import pyarrow.csv as pa_csv
     import pyarrow.parquet as pq
 
-    columns: dict[str, list[Any]] = {name: [] for name in SCORE_COLUMNS}
-    written: list[Path] = []
-    directories = sorted(p for p in layout.evaluations_dir.glob("*") if (p / SETTINGS_FILE).is_file()) if layout.evaluations_dir.is_dir() else []
-    for directory in directories:
-        try:
-            recorded = json.loads((directory / SETTINGS_FILE).read_text(encoding="utf-8"))
-            settings = EvaluationSettings.model_validate(recorded["settings"])
-        except (OSError, ValueError, KeyError, TypeError):
-            raise ConbotsError(f"{directory / SETTINGS_FILE}: unreadable; rerun conbots evaluate with --force") from None
-        digest = settings.digest()
-        targets = load_episodes(directory)
-        rows: dict[str, list[Any]] = {"learner": [], "condition": [], "unit": [], "episode": [], "lengths": [], "paths": []}
-        for learner, condition in iter_chains(config.learners, config.conditions):
-            chain_seed = derive_seed(config.seed, learner, condition, 0, "init", config.paired_seeds)
-            for unit in range(config.first_unit, config.units + 1):
-                try:
-                    sha = snapshots.read_card(layout.snapshot_stem(learner, condition, unit))["weights"]["sha256"]
-                except ConbotsError:
-                    continue
-                part = read_part(layout.part_path(settings.task, settings.coupling, learner, condition, unit))
-                if part is None or str(part["snapshot_sha"]) != sha or str(part["settings_digest"]) != digest:
-                    continue
-                bounds = np.concatenate([[0], np.cumsum(part["lengths"])])
-                for episode in range(len(part["similarity"])):
-                    columns["learner"].append(learner)
-                    columns["seed"].append(chain_seed)
-                    columns["condition"].append(condition)
-                    columns["modality"].append(config.modality_label)
-                    columns["unit"].append(unit)
-                    columns["steps"].append(int(part["steps"]))
-                    columns["task"].append(settings.task)
-                    columns["episode"].append(episode)
-                    columns["similarity"].append(float(part["similarity"][episode]))
-                    columns["distance"].append(float(part["distance"][episode]))
-                    columns["coupling"].append(settings.coupling)
-                    columns["noise"].append(settings.noise.kind)
-                    columns["noise_level"].append(float(settings.noise.effective_level))
-                    rows["learner"].append(learner)
-                    rows["condition"].append(condition)
-                    rows["unit"].append(unit)
-                    rows["episode"].append(episode)
-                    rows["lengths"].append(int(part["lengths"][episode]))
-                    rows["paths"].append(part["points"][bounds[episode] : bounds[episode + 1]])
-        width = max([len(t) for t in targets.episodes] + rows["lengths"])
-        padded = np.full((len(rows["paths"]), width, 2), np.nan)
-        for index, path in enumerate(rows["paths"]):
-            padded[index, : len(path)] = path
-        target_array = np.full((len(targets.episodes), width, 2), np.nan)
-        for index, target in enumerate(targets.episodes):
-            target_array[index, : len(target)] = target
-        destination = layout.paths_dir / f"{settings.task}-{settings.coupling}.npz"
-        write_part(
-            destination,
-            {
-                "learner": np.asarray(rows["learner"], dtype=np.int64),
-                "condition": np.asarray(rows["condition"], dtype="<U16"),
-                "unit": np.asarray(rows["unit"], dtype=np.int64),
-                "episode": np.asarray(rows["episode"], dtype=np.int64),
-                "lengths": np.asarray(rows["lengths"], dtype=np.int64),
-                "paths": padded,
-                "targets": target_array,
-                "target_lengths": np.asarray([len(t) for t in targets.episodes], dtype=np.int64),
-            },
-        )
-        written.append(destination)
     types = {
         "learner": pa.int32(), "seed": pa.int64(), "condition": pa.string(), "modality": pa.string(),
         "unit": pa.int32(), "steps": pa.int64(), "task": pa.string(), "episode": pa.int32(),
         "similarity": pa.float64(), "distance": pa.float64(), "coupling": pa.string(),
         "noise": pa.string(), "noise_level": pa.float64(),
     }
-    table = pa.table({name: pa.array(columns[name], type=types[name]) for name in SCORE_COLUMNS})
+    table = pa.table({name: pa.array(list(columns[name]), type=types[name]) for name in SCORE_COLUMNS})
     with atomic_path(layout.scores_parquet, suffix=".parquet") as temporary:
         pq.write_table(table, str(temporary))
     with atomic_path(layout.scores_csv, suffix=".csv") as temporary:
         pa_csv.write_csv(table, str(temporary))
-    written[:0] = [layout.scores_parquet, layout.scores_csv]
-    return written, unit_means(columns)
 
 
 def unit_means(columns: Mapping[str, Sequence[Any]]) -> dict[tuple[str, str, str, int], tuple[float, float, int]]:
@@ -143,4 +152,4 @@ def unit_means(columns: Mapping[str, Sequence[Any]]) -> dict[tuple[str, str, str
     return {key: (s / n, d / n, len(learners)) for key, (s, d, n, learners) in sorted(sums.items())}
 
 
-__all__ = ["SCORE_COLUMNS", "SETTINGS_FILE", "assemble_scores", "unit_means"]
+__all__ = ["SCORE_COLUMNS", "SETTINGS_FILE", "assemble_scores", "gather_evaluation", "paths_arrays", "unit_means", "write_score_table"]

@@ -30,7 +30,7 @@ from conbots_cli.learners.config import LearnerRunConfig
 from conbots_cli.learners.protocol import Learner
 from conbots_cli.learners.seeds import derive_seed, torch_threads
 from conbots_cli.runtime import runs
-from conbots_cli.teachers.policies import resolve_teacher
+from conbots_cli.teachers import resolve_teacher
 
 PROGRESS_EVERY = 250
 """Steps between two progress reports of a training unit."""

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from conbots_cli.board import physics
+from conbots_cli.board.observation import OBSERVATION_SIZE
 
 FloatArray = NDArray[np.float64]
 _POLICY_LAYER = re.compile(r"^mlp_extractor\.policy_net\.(\d+)\.weight$")
@@ -43,7 +44,7 @@ class MeanPolicy:
         self.weights = [np.asarray(w, dtype=np.float64) for w in weights]
         self.biases = [np.asarray(b, dtype=np.float64) for b in biases]
         count = self.weights[0].shape[0]
-        width = 6
+        width = OBSERVATION_SIZE
         for index, (w, b) in enumerate(zip(self.weights, self.biases)):
             if w.ndim != 3 or w.shape[0] != count or w.shape[2] != width or b.shape != (count, w.shape[1]):
                 raise ValueError(f"MeanPolicy layer {index}: weight {w.shape}, bias {b.shape} do not chain")
@@ -96,8 +97,8 @@ class MeanPolicy:
             x = x[None, None, :]
         elif x.ndim == 2:
             x = x[None, :, :]
-        if x.ndim != 3 or x.shape[0] != self.count or x.shape[2] != 6:
-            raise ValueError(f"observations of shape {shape}: expected ({self.count}, n, 6)")
+        if x.ndim != 3 or x.shape[0] != self.count or x.shape[2] != OBSERVATION_SIZE:
+            raise ValueError(f"observations of shape {shape}: expected ({self.count}, n, {OBSERVATION_SIZE})")
         last = len(self._w) - 1
         for index, (w, b) in enumerate(zip(self._w, self._b)):
             x = np.matmul(x, w) + b

@@ -34,9 +34,10 @@ from conbots_cli.learners.config import LearnerRunConfig
 from conbots_cli.learners.seeds import chain_seeds, derive_seed, seeded_generators, torch_threads
 from conbots_cli.learners.units import UnitPlan, training_episode_length, unit_plan
 from conbots_cli.runtime import runs
+from conbots_cli.runtime.executors import Executor, run_ordered
 from conbots_cli.runtime.versions import entry_point_version, package_versions
 from conbots_cli.tasks import ENTRY_POINT_GROUP, get_task
-from conbots_cli.teachers.policies import resolve_teacher, teacher_checksum
+from conbots_cli.teachers import resolve_teacher, teacher_checksum
 
 
 @dataclass
@@ -97,11 +98,13 @@ def train_run(
     force: bool = False,
     on_event: runs.Report | None = None,
     on_plan: Any = None,
+    executor: Executor | None = None,
 ) -> TrainSummary:
     """Train (or resume) every chain of ``config`` into ``run_dir``; returns a :class:`TrainSummary`.
 
     Validates the task and the teacher first, writes the manifest (refusing a folder made with
-    another config unless ``force``), then trains the unfinished chains over ``workers`` processes.
+    another config unless ``force``), then trains the unfinished chains over ``workers`` processes,
+    or on ``executor`` when one is given (the caller keeps it open and closes it).
     ``on_plan(work)`` (optional) is called with the list of :class:`~conbots_cli.learners.chains.ChainWork`
     before training.
     """
@@ -129,7 +132,10 @@ def train_run(
     ]
     total = len(work) * (config.units - config.first_unit + 1)
     pending = sum(w.pending_units for w in work)
-    results = runs.run_jobs(train_chain, jobs, workers, on_event)
+    if executor is not None:
+        results = run_ordered(executor, train_chain, jobs, on_event)
+    else:
+        results = runs.run_jobs(train_chain, jobs, workers, on_event)
     seconds = [value for result in results for value in result.seconds]
     trained = sum(len(result.units) for result in results)
     return TrainSummary(layout.root, total, total - pending, trained, seconds, notes)
