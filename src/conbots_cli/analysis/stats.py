@@ -71,43 +71,51 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Sequence
-from dataclasses import dataclass, replace
-from typing import Any, ClassVar, Literal
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import integrate
 from scipy import stats as sps
 
-from conbots_cli.errors import ConbotsError
-from conbots_cli.runtime.jsonsafe import json_float
-from conbots_cli.runtime.text import format_number
+from conbots_cli.analysis.results import H4Result, TestResult, Trend
+from conbots_cli.analysis.ttest import (
+    DEFAULT_CONFIDENCE,
+    OUTLIER_RULES,
+    TUKEY_K,
+    Alternative,
+    OutlierRule,
+    StatsInputError,
+    check_outliers,
+    check_pair,
+    compare,
+    is_constant,
+    scores_matrix,
+    ttest_name,
+    tukey_filter,
+)
 
-OutlierRule = Literal["none", "tukey"]
-Alternative = Literal["greater", "less"]
-
-OUTLIER_RULES: tuple[str, ...] = ("none", "tukey")
-TUKEY_K: float = 1.5
-DEFAULT_CONFIDENCE: float = 0.95
 REPORT_FORMAT: str = "conbots.hypotheses/1"
 
 __all__ = [
+    "Alternative",
     "DEFAULT_CONFIDENCE",
     "H4Result",
     "OUTLIER_RULES",
+    "OutlierRule",
     "REPORT_FORMAT",
     "StatsInputError",
+    "TUKEY_K",
     "TestResult",
     "Trend",
+    "check_outliers",
+    "check_pair",
     "compare",
     "first_crossing",
     "h1_per_unit",
     "h2_auc",
     "h3_first_crossing",
     "h4_variability",
-    "check_outliers",
-    "check_pair",
     "learner_auc",
     "ttest_name",
     "tukey_filter",
@@ -115,313 +123,8 @@ __all__ = [
 ]
 
 
-class StatsInputError(ConbotsError, ValueError):
-    """Bad input to a statistics function (wrong shape, non-finite value, unknown option).
-
-    A :class:`ValueError` for library callers and a :class:`ConbotsError` for the CLI (one line,
-    exit code 2).
-    """
-
-
 # --------------------------------------------------------------------------------------------
-# results
-
-
-def _json_opt_float(x: float | None) -> float | str | None:
-    return None if x is None else json_float(x)
-
-
-def _fmt(x: float, spec: str) -> str:
-    """A float for a summary line (:func:`conbots_cli.runtime.text.format_number`)."""
-    return format_number(x, spec)
-
-
-@dataclass(frozen=True)
-class TestResult:
-    """One two-sample t-test between the connected (+) and not connected (−) groups.
-
-    All differences are ``conn − alone``. Descriptives (means, medians, sds with ddof = 1, n) are
-    those of the samples the test saw, i.e. after the outlier rule. ``p_value`` is two-sided;
-    ``p_one_sided`` is for ``alternative`` ("greater": conn > alone; "less": conn < alone), the
-    direction in which the connected learners are better for this hypothesis.
-    """
-
-    __test__: ClassVar[bool] = False  # not a pytest test class despite the name
-
-    hypothesis: str
-    test: str
-    alternative: str
-    statistic: float
-    df: float
-    p_value: float
-    p_one_sided: float
-    mean_conn: float
-    mean_alone: float
-    median_conn: float
-    median_alone: float
-    sd_conn: float
-    sd_alone: float
-    n_conn: int
-    n_alone: int
-    mean_diff: float
-    cohens_d: float
-    ci_low: float
-    ci_high: float
-    confidence: float
-    outliers: str
-    n_dropped_conn: int
-    n_dropped_alone: int
-    notes: tuple[str, ...] = ()
-    unit: int | None = None
-    """H1: the game unit (1-based) tested; ``None`` otherwise."""
-    threshold: float | None = None
-    """H3: the threshold θ (a unit counts when its score is strictly greater)."""
-    censored_value: int | None = None
-    """H3: the value given to a learner that never exceeds θ (``U + 1``)."""
-    n_censored_conn: int | None = None
-    """H3: connected learners that never exceed θ (counted over all learners, before outliers)."""
-    n_censored_alone: int | None = None
-    """H3: not connected learners that never exceed θ (over all learners, before outliers)."""
-
-    @property
-    def label(self) -> str:
-        """``"H1 unit 3"`` for a per-unit test, else the hypothesis name."""
-        return self.hypothesis if self.unit is None else f"{self.hypothesis} unit {self.unit}"
-
-    def to_dict(self) -> dict[str, Any]:
-        """A JSON-serialisable dict of every field (non-finite floats as strings, see module)."""
-        return {
-            "hypothesis": self.hypothesis,
-            "label": self.label,
-            "test": self.test,
-            "alternative": self.alternative,
-            "statistic": json_float(self.statistic),
-            "df": json_float(self.df),
-            "p_value": json_float(self.p_value),
-            "p_one_sided": json_float(self.p_one_sided),
-            "mean_conn": json_float(self.mean_conn),
-            "mean_alone": json_float(self.mean_alone),
-            "median_conn": json_float(self.median_conn),
-            "median_alone": json_float(self.median_alone),
-            "sd_conn": json_float(self.sd_conn),
-            "sd_alone": json_float(self.sd_alone),
-            "n_conn": int(self.n_conn),
-            "n_alone": int(self.n_alone),
-            "mean_diff": json_float(self.mean_diff),
-            "cohens_d": json_float(self.cohens_d),
-            "ci_low": json_float(self.ci_low),
-            "ci_high": json_float(self.ci_high),
-            "confidence": float(self.confidence),
-            "outliers": self.outliers,
-            "n_dropped_conn": int(self.n_dropped_conn),
-            "n_dropped_alone": int(self.n_dropped_alone),
-            "notes": list(self.notes),
-            "unit": self.unit,
-            "threshold": _json_opt_float(self.threshold),
-            "censored_value": self.censored_value,
-            "n_censored_conn": self.n_censored_conn,
-            "n_censored_alone": self.n_censored_alone,
-        }
-
-    def summary(self) -> str:
-        """One line in the paper's style, e.g. ``H2: t=6.58, μ+=4.971, μ−=2.975, p=3.1e-06 (…)``."""
-        extra = f"{self.test}, n+={self.n_conn}, n−={self.n_alone}"
-        if self.n_censored_conn is not None:
-            extra += f", censored+={self.n_censored_conn}, censored−={self.n_censored_alone}"
-        if self.n_dropped_conn or self.n_dropped_alone:
-            extra += f", dropped+={self.n_dropped_conn}, dropped−={self.n_dropped_alone}"
-        line = (
-            f"{self.label}: t={_fmt(self.statistic, '.2f')}, μ+={_fmt(self.mean_conn, '.3f')}, "
-            f"μ−={_fmt(self.mean_alone, '.3f')}, p={_fmt(self.p_value, '.3g')} ({extra})"
-        )
-        if self.notes:
-            line += " [" + "; ".join(self.notes) + "]"
-        return line
-
-    # the hypothesis-result protocol (:class:`conbots_cli.analysis.hypotheses.HypothesisResult`)
-    def tests(self) -> tuple[TestResult, ...]:
-        """This test alone."""
-        return (self,)
-
-    def to_json(self) -> dict[str, Any]:
-        """:meth:`to_dict`."""
-        return self.to_dict()
-
-    def summary_lines(self) -> list[str]:
-        """:meth:`summary` as a one-line list."""
-        return [self.summary()]
-
-
-@dataclass(frozen=True)
-class Trend:
-    """Least-squares line of a per-unit series against the unit number (``scipy.stats.linregress``).
-
-    ``p_value`` is two-sided (slope ≠ 0); ``p_decreasing`` is one-sided (slope < 0). With 2 points
-    the fit is exact and has no residual degrees of freedom, so both p-values are ``nan`` (scipy
-    would report 0); with fewer than 2 points everything is ``nan``.
-    """
-
-    slope: float
-    intercept: float
-    rvalue: float
-    p_value: float
-    p_decreasing: float
-    stderr: float
-    n_units: int
-    notes: tuple[str, ...] = ()
-
-    def to_dict(self) -> dict[str, Any]:
-        """A JSON-serialisable dict (non-finite floats as strings)."""
-        return {
-            "slope": json_float(self.slope),
-            "intercept": json_float(self.intercept),
-            "rvalue": json_float(self.rvalue),
-            "p_value": json_float(self.p_value),
-            "p_decreasing": json_float(self.p_decreasing),
-            "stderr": json_float(self.stderr),
-            "n_units": int(self.n_units),
-            "notes": list(self.notes),
-        }
-
-
-@dataclass(frozen=True)
-class H4Result:
-    """H4: spread across learners after the convergence unit, and its trend over units.
-
-    ``units`` are the game units ``> convergence_unit`` (1-based). ``sd_conn[k]`` /
-    ``sd_alone[k]`` is the sample standard deviation (ddof = 1) across that condition's learners
-    of the scores at ``units[k]`` (all learners; the outlier rule, if any, applies to the SD series
-    in ``test`` only). ``test`` is the t-test between the two SD series (better = lower, so
-    ``alternative == "less"``); its ``mean_conn`` / ``mean_alone`` are the paper's μSD+ / μSD−.
-    ``trend_conn`` / ``trend_alone`` regress each full SD series on the unit number.
-    """
-
-    convergence_unit: int
-    units: tuple[int, ...]
-    ddof: int
-    sd_conn: tuple[float, ...]
-    sd_alone: tuple[float, ...]
-    test: TestResult
-    trend_conn: Trend
-    trend_alone: Trend
-    notes: tuple[str, ...] = ()
-
-    def to_dict(self) -> dict[str, Any]:
-        """A JSON-serialisable dict (non-finite floats as strings)."""
-        return {
-            "hypothesis": "H4",
-            "convergence_unit": int(self.convergence_unit),
-            "units": [int(u) for u in self.units],
-            "ddof": int(self.ddof),
-            "sd_conn": [json_float(v) for v in self.sd_conn],
-            "sd_alone": [json_float(v) for v in self.sd_alone],
-            "test": self.test.to_dict(),
-            "trend_conn": self.trend_conn.to_dict(),
-            "trend_alone": self.trend_alone.to_dict(),
-            "notes": list(self.notes),
-        }
-
-    def summary(self) -> str:
-        """One line: ``H4: t=…, μSD+=…, μSD−=…, p=…; slope+=… (p=…), slope−=… (p=…)``."""
-        t = self.test
-        notes = list(self.notes) + [n for n in t.notes if n not in self.notes]
-        return (
-            f"H4 (units {_units_text(self.units)}): t={_fmt(t.statistic, '.2f')}, "
-            f"μSD+={_fmt(t.mean_conn, '.3f')}, μSD−={_fmt(t.mean_alone, '.3f')}, "
-            f"p={_fmt(t.p_value, '.3g')} ({t.test}); "
-            f"slope+={_fmt(self.trend_conn.slope, '.3g')} (p={_fmt(self.trend_conn.p_value, '.3g')}), "
-            f"slope−={_fmt(self.trend_alone.slope, '.3g')} (p={_fmt(self.trend_alone.p_value, '.3g')})"
-            + (" [" + "; ".join(notes) + "]" if notes else "")
-        )
-
-    # the hypothesis-result protocol (:class:`conbots_cli.analysis.hypotheses.HypothesisResult`)
-    def tests(self) -> tuple[TestResult, ...]:
-        """The t-test between the two SD series."""
-        return (self.test,)
-
-    def to_json(self) -> dict[str, Any]:
-        """:meth:`to_dict`."""
-        return self.to_dict()
-
-    def summary_lines(self) -> list[str]:
-        """:meth:`summary` as a one-line list."""
-        return [self.summary()]
-
-
-def _units_text(units: Sequence[int]) -> str:
-    if not units:
-        return "none"
-    if len(units) == 1:
-        return str(units[0])
-    return f"{units[0]}–{units[-1]}"
-
-
-# --------------------------------------------------------------------------------------------
-# input checks and per-learner reductions
-
-
-def ttest_name(equal_var: bool) -> str:
-    """``"Student's t-test"`` if ``equal_var`` else ``"Welch's t-test"``."""
-    return "Student's t-test" if equal_var else "Welch's t-test"
-
-
-def _scores(name: str, x: ArrayLike) -> NDArray[np.float64]:
-    """``x`` as a finite float array of shape ``(n_learners >= 1, n_units >= 1)``."""
-    try:
-        a = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise StatsInputError(f"{name}: expected a numeric 2-D array (n_learners, n_units): {exc}")
-    if a.ndim != 2:
-        raise StatsInputError(
-            f"{name}: expected a 2-D array (n_learners, n_units), got shape {a.shape}"
-        )
-    if a.shape[0] < 1 or a.shape[1] < 1:
-        raise StatsInputError(
-            f"{name}: expected at least one learner and one unit, got shape {a.shape}"
-        )
-    if not np.all(np.isfinite(a)):
-        bad = np.argwhere(~np.isfinite(a))[0]
-        raise StatsInputError(
-            f"{name}: non-finite score at learner {int(bad[0])}, unit {int(bad[1]) + 1} "
-            f"(shape {a.shape}); scores must be finite"
-        )
-    return a
-
-
-def check_pair(conn: ArrayLike, alone: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``conn`` and ``alone`` as finite ``(n_learners, U)`` arrays with the same U."""
-    c = _scores("conn", conn)
-    a = _scores("alone", alone)
-    if c.shape[1] != a.shape[1]:
-        raise StatsInputError(
-            f"conn and alone must have the same number of units: conn has shape {c.shape}, "
-            f"alone has shape {a.shape} (n_learners, n_units)"
-        )
-    return c, a
-
-
-def _sample(name: str, x: ArrayLike) -> NDArray[np.float64]:
-    """``x`` as a finite 1-D float array (may be empty)."""
-    a = np.asarray(x, dtype=np.float64)
-    if a.ndim != 1:
-        raise StatsInputError(f"{name}: expected a 1-D sample, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise StatsInputError(f"{name}: sample contains non-finite values")
-    return a
-
-
-def check_outliers(outliers: str) -> str:
-    """``outliers`` if it names a rule of :data:`OUTLIER_RULES`, else :class:`StatsInputError`."""
-    if outliers not in OUTLIER_RULES:
-        raise StatsInputError(f"outliers: expected one of {OUTLIER_RULES}, got {outliers!r}")
-    return outliers
-
-
-def _check_confidence(confidence: float) -> float:
-    c = float(confidence)
-    if not 0.0 < c < 1.0:
-        raise StatsInputError(f"confidence: expected a level strictly between 0 and 1, got {c}")
-    return c
+# per-learner reductions
 
 
 def learner_auc(scores: ArrayLike) -> NDArray[np.float64]:
@@ -431,7 +134,7 @@ def learner_auc(scores: ArrayLike) -> NDArray[np.float64]:
     dx=1, axis=1)``): the curve runs from unit 1 to unit U, so the maximum area of a perfect
     learner (score 1 everywhere) is ``U − 1``. A single unit gives area 0.
     """
-    s = _scores("scores", scores)
+    s = scores_matrix("scores", scores)
     return np.asarray(integrate.trapezoid(s, dx=1.0, axis=1), dtype=np.float64)
 
 
@@ -441,7 +144,7 @@ def first_crossing(scores: ArrayLike, threshold: float) -> NDArray[np.int64]:
     Returns shape ``(n_learners,)``; a learner whose score never exceeds the threshold gets
     ``U + 1`` (censored: "not within the run").
     """
-    s = _scores("scores", scores)
+    s = scores_matrix("scores", scores)
     th = float(threshold)
     if not math.isfinite(th):
         raise StatsInputError(f"threshold: expected a finite number, got {threshold!r}")
@@ -456,172 +159,13 @@ def unit_sd(scores: ArrayLike, ddof: int = 1) -> NDArray[np.float64]:
     A unit where all learners have the same score gets exactly 0. With ``n_learners <= ddof`` the
     result is all ``nan``.
     """
-    s = _scores("scores", scores)
+    s = scores_matrix("scores", scores)
     if s.shape[0] <= ddof:
         return np.full(s.shape[1], np.nan)
     with np.errstate(invalid="ignore"):
         sd = np.std(s, axis=0, ddof=ddof)
     sd[np.all(s == s[0], axis=0)] = 0.0
     return sd
-
-
-def tukey_filter(x: ArrayLike, k: float = TUKEY_K) -> tuple[NDArray[np.float64], int]:
-    """Drop values outside ``[Q1 − k·IQR, Q3 + k·IQR]`` (Tukey's fences; default k = 1.5).
-
-    Quartiles by ``numpy.percentile`` (linear interpolation). Returns the kept values (order
-    preserved) and how many were dropped. Values on a fence are kept. An empty input is returned
-    unchanged.
-    """
-    a = _sample("x", x)
-    if a.size == 0:
-        return a, 0
-    q1, q3 = np.percentile(a, [25.0, 75.0])
-    iqr = q3 - q1
-    keep = (a >= q1 - k * iqr) & (a <= q3 + k * iqr)
-    return a[keep], int(a.size - np.count_nonzero(keep))
-
-
-# --------------------------------------------------------------------------------------------
-# the two-sample comparison
-
-
-def _is_constant(x: NDArray[np.float64]) -> bool:
-    return x.size > 0 and bool(np.all(x == x[0]))
-
-
-def _var(x: NDArray[np.float64]) -> float:
-    """Sample variance (ddof = 1); exactly 0 for identical values; nan for fewer than 2."""
-    if x.size < 2:
-        return math.nan
-    if _is_constant(x):
-        return 0.0
-    return float(np.var(x, ddof=1))
-
-
-def _cohens_d(c: NDArray[np.float64], a: NDArray[np.float64]) -> float:
-    n1, n2 = c.size, a.size
-    if n1 < 2 or n2 < 2:
-        return math.nan
-    diff = _describe(c)[0] - _describe(a)[0]
-    sp2 = ((n1 - 1) * _var(c) + (n2 - 1) * _var(a)) / (n1 + n2 - 2)
-    if sp2 == 0.0:
-        if diff == 0.0:
-            return math.nan
-        return math.copysign(math.inf, diff)
-    return diff / math.sqrt(sp2)
-
-
-def _describe(x: NDArray[np.float64]) -> tuple[float, float, float]:
-    """Mean, median, sd (ddof = 1) with nan where undefined."""
-    if x.size == 0:
-        return math.nan, math.nan, math.nan
-    if _is_constant(x):  # exact: the mean of identical floats can be off by an ulp
-        return float(x[0]), float(x[0]), math.sqrt(_var(x))
-    return float(np.mean(x)), float(np.median(x)), math.sqrt(_var(x))
-
-
-def compare(
-    conn: ArrayLike,
-    alone: ArrayLike,
-    *,
-    hypothesis: str,
-    alternative: Alternative = "greater",
-    equal_var: bool = False,
-    outliers: OutlierRule = "none",
-    confidence: float = DEFAULT_CONFIDENCE,
-    unit: int | None = None,
-    notes: Sequence[str] = (),
-) -> TestResult:
-    """Two-sample t-test of 1-D samples ``conn`` (+) against ``alone`` (−).
-
-    ``alternative`` is the direction in which the connected group is better ("greater" or
-    "less"), used for ``p_one_sided``. Applies the outlier rule to each group, then runs
-    ``scipy.stats.ttest_ind(conn, alone, equal_var=equal_var)``; see the module docstring for
-    the conventions and the degenerate cases. Extra ``notes`` are prepended to the result's notes.
-    """
-    if alternative not in ("greater", "less"):
-        raise StatsInputError(f"alternative: expected 'greater' or 'less', got {alternative!r}")
-    rule = check_outliers(outliers)
-    level = _check_confidence(confidence)
-    c0 = _sample("conn", conn)
-    a0 = _sample("alone", alone)
-    if rule == "tukey":
-        c, drop_c = tukey_filter(c0)
-        a, drop_a = tukey_filter(a0)
-    else:
-        c, drop_c, a, drop_a = c0, 0, a0, 0
-
-    name = ttest_name(equal_var)
-    out_notes = list(notes)
-    n1, n2 = int(c.size), int(a.size)
-    m1, med1, s1 = _describe(c)
-    m2, med2, s2 = _describe(a)
-    diff = m1 - m2
-    nan = math.nan
-    stat = df = p = p1 = lo = hi = nan
-    d = _cohens_d(c, a)
-
-    if n1 < 2 or n2 < 2:
-        out_notes.append(
-            f"t-test needs at least 2 values per group (connected n={n1}, not connected n={n2})"
-        )
-    elif _is_constant(c) and _is_constant(a):
-        df = float(n1 + n2 - 2) if equal_var else nan
-        if diff == 0.0:
-            out_notes.append(
-                f"both groups constant and equal (all {_fmt(m1, '.6g')}): t is undefined (0/0)"
-            )
-        else:
-            stat = math.copysign(math.inf, diff)
-            p = 0.0
-            p1 = 0.0 if (diff > 0) == (alternative == "greater") else 1.0
-            lo = hi = diff
-            out_notes.append(
-                f"both groups constant with different values ({_fmt(m1, '.6g')} vs "
-                f"{_fmt(m2, '.6g')}): zero variance, complete separation, t={_fmt(stat, '')}"
-            )
-    else:
-        with warnings.catch_warnings():
-            # scipy warns about precision loss when a group is (nearly) constant; that case is
-            # well defined here (the other group carries the variance) and is noted below.
-            warnings.simplefilter("ignore", RuntimeWarning)
-            res = sps.ttest_ind(c, a, equal_var=equal_var)
-            ci = res.confidence_interval(confidence_level=level)
-            res1 = sps.ttest_ind(c, a, equal_var=equal_var, alternative=alternative)
-        stat, p, df = float(res.statistic), float(res.pvalue), float(res.df)
-        p1 = float(res1.pvalue)
-        lo, hi = float(ci.low), float(ci.high)
-        for label, grp in (("connected", c), ("not connected", a)):
-            if _is_constant(grp):
-                out_notes.append(f"{label} group is constant (sd 0)")
-
-    return TestResult(
-        hypothesis=hypothesis,
-        test=name,
-        alternative=alternative,
-        statistic=stat,
-        df=df,
-        p_value=p,
-        p_one_sided=p1,
-        mean_conn=m1,
-        mean_alone=m2,
-        median_conn=med1,
-        median_alone=med2,
-        sd_conn=s1,
-        sd_alone=s2,
-        n_conn=n1,
-        n_alone=n2,
-        mean_diff=diff,
-        cohens_d=d,
-        ci_low=lo,
-        ci_high=hi,
-        confidence=level,
-        outliers=rule,
-        n_dropped_conn=drop_c,
-        n_dropped_alone=drop_a,
-        notes=tuple(out_notes),
-        unit=unit,
-    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -761,7 +305,7 @@ def _trend(units: NDArray[np.float64], sd: NDArray[np.float64]) -> Trend:
     if n == 2:
         p = p_less = se = nan
         notes.append("trend p-value needs at least 3 units (2 points fit exactly)")
-    elif _is_constant(sd):
+    elif is_constant(sd):
         slope, rvalue, p, p_less, se = 0.0, nan, nan, nan, nan
         notes.append("SD constant over units: slope 0, p undefined")
     return Trend(slope, intercept, rvalue, p, p_less, se, n, tuple(notes))
