@@ -1,0 +1,162 @@
+"""Cells and seeds: one learner in one condition under one noise setting, trained and scored by :func:`run_cell`."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import platform
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+
+from conbots_cli.board.config import NoiseConfig
+from conbots_cli.errors import ConbotsError
+from conbots_cli.runtime.run_folder import identity as folder_identity
+from conbots_cli.tasks import Task, get_task
+from conbots_cli.evaluation.evaluate import EvaluationSettings, evaluation_set
+from conbots_cli.evaluation.rollout import score_rollouts
+from conbots_cli.experiments.robustness.config import CELL_FORMAT, FORMAT_VERSION, SCOPE_FIELDS, Cell, RobustnessConfig
+from conbots_cli.learners.chains import build_learner
+from conbots_cli.learners.seeds import torch_threads
+from conbots_cli.learners.training import chain_seeds
+from conbots_cli.teachers import resolve_teacher, teacher_checksum
+
+
+# --------------------------------------------------------------------------------------------
+# Cells and seeds
+
+
+def cell_seeds(config: RobustnessConfig, cell: Cell) -> dict[str, Any]:
+    """Every seed of ``cell``: ``setting`` (the learner run's seed), ``init`` and per unit
+    ``torch``/``env`` (:func:`conbots_cli.learners.training.chain_seeds`), and ``eval``."""
+    learner_config = config.learner_config(cell)
+    return {"setting": learner_config.seed, **chain_seeds(learner_config, cell.learner, cell.condition), "eval": config.eval_seed}
+
+
+def identity(config: RobustnessConfig, teacher_checksum: str) -> dict[str, Any]:
+    """The fields that decide a cell's result: the config without its extent
+    (:data:`SCOPE_FIELDS`) and teacher spec, plus the teacher's checksum."""
+    flat = folder_identity(config.to_data(), SCOPE_FIELDS)
+    flat.pop("teacher", None)
+    flat["teacher_checksum"] = teacher_checksum
+    return flat
+
+
+def config_digest(config: RobustnessConfig, teacher_checksum: str) -> str:
+    """SHA-256 of the canonical JSON of :func:`identity` (in the manifest and every cell file)."""
+    return hashlib.sha256(json.dumps(identity(config, teacher_checksum), sort_keys=True).encode("utf-8")).hexdigest()
+
+
+@dataclass(frozen=True)
+class CellJob:
+    """Everything a worker needs to run one cell (picklable; no paths to write to)."""
+
+    config: dict[str, Any]
+    teacher_spec: str
+    teacher_checksum: str
+    digest: str
+    cell: Cell
+
+
+_EVALUATION_SETS: dict[str, Any] = {}
+"""Per worker process: evaluation sets already drawn, by their settings (they are deterministic)."""
+
+
+def _evaluation_set(task: Task, settings: Any, offset: str | float) -> Any:
+    key = json.dumps([settings.model_dump(mode="json"), offset], sort_keys=True)
+    if key not in _EVALUATION_SETS:
+        if len(_EVALUATION_SETS) > 64:
+            _EVALUATION_SETS.clear()
+        _EVALUATION_SETS[key] = evaluation_set(task, settings, offset)
+    return _EVALUATION_SETS[key]
+
+
+def evaluation_settings(config: RobustnessConfig, task: Task, cell: Cell) -> Any:
+    """The :class:`~conbots_cli.evaluation.evaluate.EvaluationSettings` of ``cell`` on ``task``: the cell's
+    noise for the learner's view, ``config.eval_coupling``, ``config.eval_seed``."""
+    return EvaluationSettings(
+        task=task.name,
+        plugin=task.plugin,
+        coupling=config.eval_coupling,
+        episodes=config.episodes.get(task.name, task.info.evaluation_size),
+        noise=NoiseConfig(kind=cell.noise_type, level=float(cell.level)),  # type: ignore[arg-type]
+        seed=config.eval_seed,
+    )
+
+
+def score_policies(
+    config: RobustnessConfig, cell: Cell, states: Mapping[int, Mapping[str, Any]], teacher: Any
+) -> dict[str, dict[str, dict[str, list[float]]]]:
+    """Scores of the learners whose states' tensors are ``states[unit]``
+    (:attr:`conbots_cli.learners.protocol.LearnerState.tensors`) on every task, through the
+    evaluation's shared loop (:func:`conbots_cli.evaluation.rollout.score_rollouts`):
+    ``{task: {str(unit): {"similarity": [per episode], "distance": [per episode]}}}``."""
+    units = sorted(states)
+    policy = config.learner_config(cell).algorithm.batch_policy([states[unit] for unit in units])
+    stiffness = config.coupling.resolve()
+    connected = config.eval_coupling == "teacher" and cell.condition == "connected"
+    scores: dict[str, dict[str, dict[str, list[float]]]] = {}
+    for name in config.tasks:
+        task = get_task(name)
+        episodes = _evaluation_set(task, evaluation_settings(config, task, cell), config.offset)
+        scored = score_rollouts(
+            policy, teacher, task, episodes, stiffness=stiffness, connected=connected, step_scale=config.step_scale
+        )
+        scores[name] = {
+            str(unit): {"similarity": scored.similarity[position].tolist(), "distance": scored.distance[position].tolist()}
+            for position, unit in enumerate(units)
+        }
+    return scores
+
+
+def run_cell(job: CellJob) -> dict[str, Any]:
+    """Train and evaluate one cell (module docstring); returns the cell file's JSON data.
+
+    Runs with one torch thread. Checks that the teacher this worker sees has the checksum the
+    driver recorded (on a cluster the teacher file must be readable at the same path on every node).
+    """
+    config = RobustnessConfig.model_validate(job.config)
+    cell = job.cell
+    found = teacher_checksum(job.teacher_spec)
+    if found != job.teacher_checksum:
+        raise ConbotsError(
+            f"teacher {job.teacher_spec} on host {platform.node()}: checksum {found[:12]} differs from the driver's "
+            f"{job.teacher_checksum[:12]} (every node must see the same teacher file)"
+        )
+    learner_config = config.learner_config(cell)
+    seeds = cell_seeds(config, cell)
+    started, cpu_started = time.perf_counter(), time.process_time()
+    with torch_threads(1):
+        teacher = resolve_teacher(job.teacher_spec)
+        learner = build_learner(learner_config, cell.condition, teacher, seeds["init"])
+        states: dict[int, dict[str, Any]] = {}
+        steps_at: dict[str, int] = {}
+        for unit in range(1, config.units + 1):
+            unit_seeds = seeds["units"][str(unit)]
+            learner.train_unit(config.steps_per_unit, unit_seeds["torch"], unit_seeds["env"])
+            if unit in config.report_units:
+                states[unit] = learner.state().tensors
+                steps_at[str(unit)] = learner.steps
+        trained_steps = learner.steps
+        learner.close()
+        trained = time.perf_counter()
+        scores = score_policies(config, cell, states, teacher)
+    finished = time.perf_counter()
+    return {
+        "format": CELL_FORMAT,
+        "format_version": FORMAT_VERSION,
+        "digest": job.digest,
+        "cell": cell.to_data(),
+        "seeds": seeds,
+        "trained_steps": trained_steps,
+        "steps_at": steps_at,
+        "scores": scores,
+        "timings": {
+            "train_seconds": round(trained - started, 3),
+            "evaluate_seconds": round(finished - trained, 3),
+            "cpu_seconds": round(time.process_time() - cpu_started, 3),
+            "host": platform.node(),
+        },
+    }

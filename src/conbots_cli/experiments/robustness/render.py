@@ -1,0 +1,265 @@
+"""The sweep's outputs as files: Markdown tables, the heat map, the tidy scores table; and reading them back for ``conbots report``."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from conbots_cli.analysis.robustness_tables import Row
+from conbots_cli.errors import ConbotsError
+from conbots_cli.runtime.io import atomic_path, write_text_atomic
+from conbots_cli.evaluation.evaluate import SCORE_COLUMNS
+from conbots_cli.experiments.robustness.config import Cell, level_text
+from conbots_cli.experiments.robustness.config import CONDITION_TITLES, OUTPUT_STEM, SCORES_FILES, RobustnessConfig
+from conbots_cli.experiments.robustness.folder import SweepLayout
+from conbots_cli.experiments.robustness.tables import rows_csv
+
+
+def _fmt(value: float, spec: str = ".3f") -> str:
+    return "–" if not math.isfinite(value) else format(value, spec)
+
+
+def _number(value: Any) -> Any:
+    """A number of ``robustness.json`` back as a float (``"nan"`` → nan); ints stay ints."""
+    return float(value) if isinstance(value, str) else value
+
+
+def _p_text(value: float) -> str:
+    if not math.isfinite(value):
+        return "–"
+    return f"{value:.2g}" if value >= 1e-4 else f"{value:.1e}"
+
+
+TABLE_NUMBERS: dict[str, str] = {"fc": "Table 4", "wesl": "Table 5"}
+
+
+def markdown(tables: Mapping[str, Any], figure_name: str | None = "robustness.png", heading: str = "#") -> str:
+    """The tables and summaries of ``robustness.json`` data as Markdown (Tables 4/5 form).
+
+    ``heading`` is the Markdown level of the title (``"##"`` when embedded in a report);
+    ``figure_name`` the heat map's path relative to the document (``None``: no image link).
+    """
+    config = tables["config"]
+    sub = heading + "#"
+    lines = [
+        f"{heading} Robustness: noise level × noise type",
+        "",
+        f"{tables['cells']} cells: levels {', '.join(level_text(float(v)) for v in config['levels'])} × "
+        f"{', '.join(config['noise_types'])} × {', '.join(CONDITION_TITLES[c] for c in config['conditions'])} × "
+        f"{config['learners']} learners; modality {config['coupling']['modality'] if config['coupling']['stiffness'] is None else config['coupling']['stiffness']}, "
+        f"teacher {tables['teacher'].get('kind') or tables['teacher'].get('spec')}, {config['units']} game units of "
+        f"{config['steps_per_unit']} steps on {config['train_task']}, seed {config['seed']}.",
+        "",
+        "Score = a learner's mean similarity (0–1, 1 = perfect) over the task's evaluation episodes; the columns are "
+        "means over the learners. **Improvement** = connected − not connected in similarity points (the paper's "
+        "\"difference\", printed in %: 0.258 = 25.8 %); relative = improvement / not connected. p: Welch's t-test "
+        "of the per-learner scores.",
+        "",
+    ]
+    if figure_name:
+        lines += [f"![improvement heat map]({figure_name})", ""]
+    paper = tables.get("paper", {}).get("tasks", {})
+    for task, summary in tables["summary"].items():
+        rows = [row for row in tables["rows"] if row["task"] == task]
+        title = f"{task.upper()}" + (f" (the paper's {TABLE_NUMBERS[task]})" if task in TABLE_NUMBERS else "")
+        lines += [
+            f"{sub} {title}",
+            "",
+            "| noise level | noise type | game unit | not connected | connected | improvement | relative | p | n (not conn. / conn.) |",
+            "|---:|---|---:|---:|---:|---:|---:|---:|---:|",
+        ]
+        for row in rows:
+            values = {key: _number(row[key]) for key in row if key not in ("task", "noise_type")}
+            lines.append(
+                f"| {level_text(values['noise_level'])} | {row['noise_type']} | {row['unit']} | {_fmt(values['mean_alone'])} | "
+                f"{_fmt(values['mean_connected'])} | {_fmt(values['improvement'], '+.3f')} | "
+                f"{_fmt(values['relative_improvement_pct'], '+.1f')} % | {_p_text(values['p_value'])} | "
+                f"{row['n_alone']} / {row['n_connected']} |"
+            )
+        lines.append("")
+        lines += summary_lines(summary, paper.get(task))
+        lines.append("")
+    if paper:
+        lines += [f"_{tables['paper']['note']}_", ""]
+    return "\n".join(lines)
+
+
+def summary_lines(summary: Mapping[str, Any], paper: Mapping[str, Any] | None = None) -> list[str]:
+    """The summary of one task as a small Markdown table (this run, and the paper beside it)."""
+    num = _number
+    imp, rel = summary["improvement"], summary["relative_improvement_pct"]
+    lines = [
+        f"Improvement over {summary['rows']} rows (settings × units): connected better in "
+        f"{summary['connected_better']}, p < 0.05 in {summary['significant_at_0.05']}.",
+        "",
+        "| | mean | SD | min | max |",
+        "|---|---:|---:|---:|---:|",
+        f"| improvement (similarity points) | {_fmt(num(imp['mean']), '+.3f')} | {_fmt(num(imp['sd']))} | "
+        f"{_fmt(num(imp['min']), '+.3f')} | {_fmt(num(imp['max']), '+.3f')} |",
+        f"| relative improvement | {_fmt(num(rel['mean']), '+.1f')} % | {_fmt(num(rel['sd']), '.1f')} % | "
+        f"{_fmt(num(rel['min']), '+.1f')} % | {_fmt(num(rel['max']), '+.1f')} % |",
+    ]
+    if paper:
+        printed, again = paper["printed_summary"], paper["recomputed_summary"]["improvement"]
+        lines += [
+            f"| paper, as printed | {printed['mean_improvement_pct'] / 100:+.3f} | {printed['sd']:.3f} | "
+            f"{printed['min_improvement_pct'] / 100:+.3f} | {printed['max_improvement_pct'] / 100:+.3f} |",
+            f"| paper, recomputed from its table | {num(again['mean']):+.3f} | {num(again['sd']):.3f} | "
+            f"{num(again['min']):+.3f} | {num(again['max']):+.3f} |",
+        ]
+    return lines
+
+
+def heatmap_figure(tables: Mapping[str, Any]) -> Any:
+    """A matplotlib figure: per task, the improvement (mean over the reported units) over noise
+    type (rows) × noise level (columns), annotated; green = connected better, pink = worse."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    config = tables["config"]
+    levels = sorted(float(v) for v in config["levels"])
+    types = list(config["noise_types"])
+    task_names = list(tables["summary"])
+    grids = {}
+    for task in task_names:
+        grid = np.full((len(types), len(levels)), np.nan)
+        for i, noise_type in enumerate(types):
+            for j, level in enumerate(levels):
+                values = [
+                    float(row["improvement"])
+                    for row in tables["rows"]
+                    if row["task"] == task and row["noise_type"] == noise_type and float(row["noise_level"]) == level
+                ]
+                finite = [value for value in values if math.isfinite(value)]
+                if finite:
+                    grid[i, j] = float(np.mean(finite))
+        grids[task] = grid
+    finite_all = np.concatenate([grid[np.isfinite(grid)] for grid in grids.values()]) if grids else np.array([])
+    limit = float(np.max(np.abs(finite_all))) if finite_all.size else 1.0
+    limit = limit or 1.0
+    fig = Figure(figsize=(1.4 + 1.5 * len(levels) * len(task_names), 1.6 + 0.7 * len(types)), dpi=110, layout="constrained")
+    axes = fig.subplots(1, len(task_names), squeeze=False)[0]
+    image = None
+    units = ", ".join(str(unit) for unit in config["report_units"])
+    for ax, task in zip(axes, task_names):
+        grid = grids[task]
+        image = ax.imshow(grid, cmap="PiYG", vmin=-limit, vmax=limit, aspect="auto")
+        ax.set_xticks(range(len(levels)), [level_text(level) for level in levels])
+        ax.set_yticks(range(len(types)), types)
+        ax.set_xlabel("noise level (σ or radius)")
+        ax.set_ylabel("noise type")
+        ax.set_title(f"{task.upper()}: improvement at units {units}")
+        for i in range(len(types)):
+            for j in range(len(levels)):
+                value = grid[i, j]
+                text = "–" if not math.isfinite(value) else f"{value:+.2f}"
+                dark = math.isfinite(value) and abs(value) > 0.6 * limit
+                ax.text(j, i, text, ha="center", va="center", fontsize=9, color="white" if dark else "black")
+    if image is not None:
+        fig.colorbar(image, ax=list(axes), label="connected − not connected\n(similarity points)")
+    return fig
+
+
+def write_scores(layout: SweepLayout, config: RobustnessConfig, results: Mapping[Cell, Mapping[str, Any]]) -> list[Path]:
+    """The tidy per-episode table ``scores.parquet`` / ``scores.csv`` in the schema of ``conbots
+    evaluate`` (:data:`conbots_cli.evaluation.evaluate.SCORE_COLUMNS`: ``noise`` and ``noise_level`` name the
+    setting, ``learner`` counts within it, ``seed`` is the learner's init seed), one row per (cell,
+    task, reported unit, episode) in the canonical cell order. It is the input of
+    ``conbots report --robustness`` (:func:`conbots_cli.reporting.report.robustness_section`)."""
+    import pyarrow as pa  # lazily, as matplotlib: only the driver writes the outputs
+    import pyarrow.csv as pa_csv
+    import pyarrow.parquet as pq
+
+    columns: dict[str, list[Any]] = {name: [] for name in SCORE_COLUMNS}
+    for cell in config.cells():
+        data = results.get(cell)
+        if data is None:
+            continue
+        for task in config.tasks:
+            for unit in config.report_units:
+                entry = data["scores"][task][str(unit)]
+                for episode, (similarity, distance) in enumerate(zip(entry["similarity"], entry["distance"])):
+                    columns["learner"].append(cell.learner)
+                    columns["seed"].append(int(data["seeds"]["init"]))
+                    columns["condition"].append(cell.condition)
+                    columns["modality"].append(config.modality_label)
+                    columns["unit"].append(unit)
+                    columns["steps"].append(int(data["steps_at"][str(unit)]))
+                    columns["task"].append(task)
+                    columns["episode"].append(episode)
+                    columns["similarity"].append(float(similarity))
+                    columns["distance"].append(float(distance))
+                    columns["coupling"].append(config.eval_coupling)
+                    columns["noise"].append(cell.noise_type)
+                    columns["noise_level"].append(float(cell.level))
+    types = {
+        "learner": pa.int32(), "seed": pa.int64(), "condition": pa.string(), "modality": pa.string(),
+        "unit": pa.int32(), "steps": pa.int64(), "task": pa.string(), "episode": pa.int32(),
+        "similarity": pa.float64(), "distance": pa.float64(), "coupling": pa.string(),
+        "noise": pa.string(), "noise_level": pa.float64(),
+    }
+    table = pa.table({name: pa.array(columns[name], type=types.get(name)) for name in SCORE_COLUMNS})
+    parquet, csv = layout.root / SCORES_FILES[0], layout.root / SCORES_FILES[1]
+    with atomic_path(parquet, suffix=".parquet") as temporary:
+        pq.write_table(table, str(temporary))
+    with atomic_path(csv, suffix=".csv") as temporary:
+        pa_csv.write_csv(table, str(temporary))
+    return [parquet, csv]
+
+
+def write_tables(layout: SweepLayout, tables: Mapping[str, Any], rows: Sequence[Row]) -> list[Path]:
+    """Write ``robustness.json``, ``.csv``, ``.md`` and the heat map ``.png``; returns the paths."""
+    json_path, csv_path, md_path, png_path = (layout.output(suffix) for suffix in ("json", "csv", "md", "png"))
+    write_text_atomic(json_path, json.dumps(tables, indent=2, allow_nan=False) + "\n")
+    write_text_atomic(csv_path, rows_csv(rows))
+    write_text_atomic(md_path, markdown(tables, png_path.name))
+    fig = heatmap_figure(tables)
+    with atomic_path(png_path, suffix=".png") as temporary:
+        fig.savefig(temporary, format="png", metadata={"Software": None})
+    return [json_path, csv_path, md_path, png_path]
+
+
+# --------------------------------------------------------------------------------------------
+# For conbots report
+
+
+def load_tables(folder: str | Path) -> dict[str, Any]:
+    """The ``robustness.json`` of a robustness folder (or the file itself); one-line errors."""
+    path = Path(folder)
+    if path.is_dir():
+        path = path / f"{OUTPUT_STEM}.json"
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConbotsError(f"{path}: not found (run conbots robustness to completion first)") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ConbotsError(f"{path}: unreadable ({exc})") from None
+    if not isinstance(data, dict) or data.get("format") != TABLES_FORMAT:
+        raise ConbotsError(f"{path}: not a conbots robustness table (field 'format' is not {TABLES_FORMAT!r})")
+    return data
+
+
+def report_section(folder: str | Path, image_dir: str | Path | None = None, heading: str = "##") -> str:
+    """The robustness section of a report, as Markdown: the tables, the summaries beside the
+    paper's, and the heat map (copied into ``image_dir`` when given, else linked where it is)."""
+    path = Path(folder)
+    tables = load_tables(path)
+    png = (path if path.is_dir() else path.parent) / f"{OUTPUT_STEM}.png"
+    figure: str | None = None
+    if png.is_file():
+        if image_dir is not None:
+            target = Path(image_dir) / png.name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(png, target)
+            figure = png.name
+        else:
+            figure = str(png)
+    return markdown(tables, figure, heading)

@@ -1,0 +1,114 @@
+"""The sweep: run (or resume) every cell of a grid on an executor, then write the tables."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from contextlib import closing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+
+from conbots_cli.errors import ConbotsError
+from conbots_cli.runtime.executors import Executor
+from conbots_cli.runtime.io import write_json_atomic
+from conbots_cli.runtime.run_folder import now_iso
+from conbots_cli.tasks import get_task
+from conbots_cli.experiments.robustness.cells import CellJob, run_cell
+from conbots_cli.experiments.robustness.config import Cell
+from conbots_cli.experiments.robustness.config import RobustnessConfig
+from conbots_cli.experiments.robustness.folder import SweepLayout, build_manifest, prepare_folder, read_cell, sweep_folder
+from conbots_cli.experiments.robustness.render import write_scores, write_tables
+from conbots_cli.experiments.robustness.tables import build_rows, tables_data
+from conbots_cli.learners.training import teacher_identity as learner_teacher_identity
+
+
+# --------------------------------------------------------------------------------------------
+# The sweep
+
+
+@dataclass
+class SweepSummary:
+    """What :func:`run_sweep` did."""
+
+    out: Path
+    cells_total: int
+    cells_skipped: int
+    cells_run: int
+    outputs: list[Path]
+    cell_seconds: list[float] = field(default_factory=list)
+    """Train + evaluate seconds of every cell run by this invocation."""
+    wall_seconds: float = 0.0
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+OnPlan = Callable[[int, int], None]
+OnCell = Callable[[Cell, Mapping[str, Any]], None]
+
+
+def teacher_identity(spec: str) -> dict[str, Any]:
+    """The teacher's entry of the manifest (:func:`conbots_cli.learners.training.teacher_identity`)."""
+    return learner_teacher_identity(spec)
+
+
+def run_sweep(
+    out: str | Path,
+    config: RobustnessConfig,
+    executor: Executor,
+    *,
+    force: bool = False,
+    on_plan: OnPlan | None = None,
+    on_cell: OnCell | None = None,
+) -> SweepSummary:
+    """Run (or resume) every cell of ``config`` on ``executor`` into ``out``, then write the tables.
+
+    Validates the tasks and the teacher first, then writes the manifest (refusing a folder of
+    another config unless ``force``). ``on_plan(total, already_done)`` is called before any cell
+    runs; ``on_cell(cell, data)`` after each cell's file is written (an exception from it stops the
+    sweep like a kill would: finished cells are kept).
+    """
+    started = time.perf_counter()
+    for name in dict.fromkeys([config.train_task, *config.tasks]):
+        get_task(name)
+    if not get_task(config.train_task).info.trainable:
+        raise ConbotsError(f"train_task {config.train_task!r}: the task's plugin says learners cannot be trained on it")
+    teacher = teacher_identity(config.teacher)
+    config = config.resolved().model_copy(update={"teacher": teacher["spec"]})
+    layout = SweepLayout(Path(out))
+    manifest = prepare_folder(layout, build_manifest(config, teacher), force)
+    digest = manifest["digest"]
+    cells = config.cells()
+    results: dict[Cell, dict[str, Any]] = {}
+    for cell in cells:
+        data = read_cell(layout.cell_path(cell, digest), cell, digest)
+        if data is not None:
+            results[cell] = data
+    pending = [cell for cell in cells if cell not in results]
+    if on_plan is not None:
+        on_plan(len(cells), len(results))
+    data_config = config.to_data()
+    jobs = [CellJob(data_config, teacher["spec"], teacher["checksum"], digest, cell) for cell in pending]
+    seconds: list[float] = []
+    execution = {"started": now_iso(), **executor.describe(), "cells_pending": len(jobs)}
+    try:
+        with closing(executor.map_unordered(run_cell, jobs)) as finished:
+            for index, data in finished:
+                cell = jobs[index].cell
+                write_json_atomic(layout.cell_path(cell, digest), data)
+                results[cell] = data
+                timings = data.get("timings", {})
+                seconds.append(float(timings.get("train_seconds", 0.0)) + float(timings.get("evaluate_seconds", 0.0)))
+                if on_cell is not None:
+                    on_cell(cell, data)
+    finally:
+        execution.update({"finished": now_iso(), "cells_run": len(seconds), "cell_seconds": seconds})
+        manifest["executions"] = [*manifest.get("executions", []), execution]
+        sweep_folder(layout).write_manifest(manifest)
+    rows = build_rows(config, results)
+    tables = tables_data(config, manifest, rows)
+    outputs = write_tables(layout, tables, rows) + write_scores(layout, config, results)
+    return SweepSummary(
+        layout.root, len(cells), len(cells) - len(pending), len(seconds), outputs, seconds,
+        time.perf_counter() - started, tables["summary"],
+    )

@@ -1,0 +1,99 @@
+"""The sweep's rows and ``robustness.json`` content (Tables 4–5 are computed in :mod:`conbots_cli.analysis.robustness_tables`)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import asdict
+from typing import Any
+
+import numpy as np
+
+from conbots_cli.analysis.robustness_tables import ROW_FIELDS, Row, make_row, paper_reference, summarize
+from conbots_cli.runtime.jsonsafe import json_float, json_ready
+from conbots_cli.experiments.robustness.config import Cell
+from conbots_cli.experiments.robustness.config import FORMAT_VERSION, TABLES_FORMAT, RobustnessConfig
+
+
+# --------------------------------------------------------------------------------------------
+# Tables
+
+
+def _finite(values: Iterable[float]) -> list[float]:
+    return [value for value in values if math.isfinite(value)]
+
+
+def _mean(values: Sequence[float]) -> float:
+    return float(np.mean(values)) if len(values) else math.nan
+
+
+def _sd(values: Sequence[float], ddof: int) -> float:
+    return float(np.std(values, ddof=ddof)) if len(values) > ddof else math.nan
+
+
+def cell_score(data: Mapping[str, Any], task: str, unit: int) -> tuple[float, float]:
+    """A cell's score at ``unit`` on ``task``: mean similarity and mean distance over its episodes."""
+    entry = data["scores"][task][str(unit)]
+    return _mean(entry["similarity"]), _mean(entry["distance"])
+
+
+def build_rows(config: RobustnessConfig, results: Mapping[Cell, Mapping[str, Any]]) -> list[Row]:
+    """Every row of every task, sorted by task (config order), level, noise type (config order),
+    unit; cells missing from ``results`` are left out of the means."""
+    rows = []
+    for task in config.tasks:
+        for level in sorted(config.levels):
+            for noise_type in config.noise_types:
+                for unit in config.report_units:
+                    by_condition: dict[str, list[tuple[float, float]]] = {"alone": [], "connected": []}
+                    for learner in range(config.learners):
+                        for condition in config.conditions:
+                            data = results.get(Cell(noise_type, level, condition, learner))
+                            if data is not None:
+                                by_condition[condition].append(cell_score(data, task, unit))
+                    rows.append(make_row(task, level, noise_type, unit, by_condition["alone"], by_condition["connected"]))
+    return rows
+
+
+DEFINITIONS: dict[str, str] = {
+    "score": "per learner: the mean similarity (0-1, 1 = perfect) over the task's evaluation episodes at that game unit",
+    "mean_alone / mean_connected": "the mean of the per-learner scores of the not connected / connected learners",
+    "improvement": "mean_connected - mean_alone, in similarity points (the paper's 'difference', printed in % : 0.258 = 25.8 %)",
+    "relative_improvement_pct": "100 * improvement / mean_alone; nan when mean_alone < 0.01 (a ratio to a near-zero score says nothing)",
+    "sd": "population standard deviation (ddof 0) over the task's rows, as the paper's 0.05 / 0.025; sd_sample has ddof 1",
+    "p_value": "Welch's two-sided t-test of the per-learner scores, connected vs not connected",
+    "distance": "mean raw discrete Frechet distance (board units, after the task's alignment)",
+}
+
+
+def tables_data(config: RobustnessConfig, manifest: Mapping[str, Any], rows: Sequence[Row]) -> dict[str, Any]:
+    """The content of ``robustness.json``: no timings or dates, so it is the same whichever
+    executor produced the cells."""
+    return json_ready(
+        {
+            "format": TABLES_FORMAT,
+            "format_version": FORMAT_VERSION,
+            "config": config.to_data(),
+            "digest": manifest["digest"],
+            "teacher": {key: manifest["teacher"].get(key) for key in ("spec", "checksum", "kind", "modality")},
+            "cells": len(config.cells()),
+            "definitions": DEFINITIONS,
+            "rows": [asdict(row) for row in rows],
+            "summary": {task: summarize([row for row in rows if row.task == task]) for task in config.tasks},
+            "paper": paper_reference(),
+        }
+    )
+
+
+def _csv_value(value: Any) -> str:
+    if isinstance(value, float):
+        return str(json_float(value)) if not math.isfinite(value) else repr(value)
+    return str(value)
+
+
+def rows_csv(rows: Sequence[Row]) -> str:
+    """The rows as CSV (header :data:`ROW_FIELDS`; floats written exactly, ``nan`` when missing)."""
+    lines = [",".join(ROW_FIELDS)]
+    for row in rows:
+        lines.append(",".join(_csv_value(getattr(row, name)) for name in ROW_FIELDS))
+    return "\n".join(lines) + "\n"
