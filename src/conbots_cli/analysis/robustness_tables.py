@@ -31,15 +31,18 @@ project's scale a learner that scores < 0.01 is worse than standing still, and a
 nothing (the absolute improvement is always given)."""
 
 
-def _finite(values: Iterable[float]) -> list[float]:
+def finite(values: Iterable[float]) -> list[float]:
+    """The finite values of ``values``, in order."""
     return [value for value in values if math.isfinite(value)]
 
 
-def _mean(values: Sequence[float]) -> float:
+def mean_or_nan(values: Sequence[float]) -> float:
+    """The mean of ``values``; nan for none."""
     return float(np.mean(values)) if len(values) else math.nan
 
 
-def _sd(values: Sequence[float], ddof: int) -> float:
+def sd_or_nan(values: Sequence[float], ddof: int) -> float:
+    """The standard deviation with ``ddof``; nan for ``ddof`` values or fewer."""
     return float(np.std(values, ddof=ddof)) if len(values) > ddof else math.nan
 
 
@@ -77,15 +80,15 @@ def make_row(
     empty); ``equal_var`` picks Student's t-test over Welch's."""
     a = [score for score, _ in alone]
     c = [score for score, _ in connected]
-    mean_a, mean_c = _mean(a), _mean(c)
+    mean_a, mean_c = mean_or_nan(a), mean_or_nan(c)
     improvement = mean_c - mean_a if a and c else math.nan
     relative = 100.0 * improvement / mean_a if a and c and mean_a >= RELATIVE_FLOOR else math.nan
     p_value = math.nan
     if len(a) >= 2 and len(c) >= 2:
         p_value = compare(c, a, hypothesis="robustness", unit=unit, equal_var=equal_var).p_value
     return Row(
-        task, float(level), noise_type, int(unit), len(a), len(c), mean_a, mean_c, _sd(a, 1), _sd(c, 1),
-        _mean([d for _, d in alone]), _mean([d for _, d in connected]), improvement, relative, float(p_value),
+        task, float(level), noise_type, int(unit), len(a), len(c), mean_a, mean_c, sd_or_nan(a, 1), sd_or_nan(c, 1),
+        mean_or_nan([d for _, d in alone]), mean_or_nan([d for _, d in connected]), improvement, relative, float(p_value),
     )
 
 
@@ -95,9 +98,9 @@ def summarize(rows: Sequence[Row]) -> dict[str, Any]:
 
     def describe(values: list[float]) -> dict[str, float]:
         return {
-            "mean": _mean(values),
-            "sd": _sd(values, 0),
-            "sd_sample": _sd(values, 1),
+            "mean": mean_or_nan(values),
+            "sd": sd_or_nan(values, 0),
+            "sd_sample": sd_or_nan(values, 1),
             "min": float(min(values)) if values else math.nan,
             "max": float(max(values)) if values else math.nan,
         }
@@ -107,7 +110,7 @@ def summarize(rows: Sequence[Row]) -> dict[str, Any]:
     result: dict[str, Any] = {
         "rows": len(compared),
         "improvement": describe(improvements),
-        "relative_improvement_pct": describe(_finite(row.relative_improvement_pct for row in compared)),
+        "relative_improvement_pct": describe(finite(row.relative_improvement_pct for row in compared)),
         "connected_better": sum(1 for value in improvements if value > 0),
         "significant_at_0.05": sum(1 for row in compared if math.isfinite(row.p_value) and row.p_value < 0.05),
     }
@@ -139,4 +142,5 @@ def paper_reference() -> dict[str, Any]:
     return reference
 
 
-__all__ = ["RELATIVE_FLOOR", "ROW_FIELDS", "Row", "make_row", "paper_reference", "summarize"]
+__all__ = ["RELATIVE_FLOOR", "ROW_FIELDS", "Row", "finite", "make_row", "mean_or_nan", "paper_reference", "sd_or_nan",
+           "summarize"]

@@ -173,6 +173,10 @@ def compare(
     "less"), used for ``p_one_sided``. Applies the outlier rule to each group, then runs
     ``scipy.stats.ttest_ind(conn, alone, equal_var=equal_var)``; see the module docstring for
     the conventions and the degenerate cases. Extra ``notes`` are prepended to the result's notes.
+
+    Longer than 60 lines on purpose: one linear pass (checks, outlier rule, descriptives, then exactly
+    one of the three cases: too few values, both groups constant, scipy's test) that keeps the
+    degenerate-case conventions of the module docstring side by side.
     """
     if alternative not in ("greater", "less"):
         raise StatsInputError(f"alternative: expected 'greater' or 'less', got {alternative!r}")
