@@ -32,8 +32,12 @@ import torch
 from conbots_cli.board import physics
 from conbots_cli.tasks import get_task
 from conbots_cli.board.config import NoiseConfig
-from conbots_cli.evaluation.evaluate import EvaluationSettings, MeanPolicy, evaluation_set, rollout_episodes, sequential_paths
-from conbots_cli.learners.training import LearnerRunConfig, build_model, make_env, train_unit
+from conbots_cli.evaluation.episodes import EvaluationSettings, evaluation_set
+from conbots_cli.evaluation.rollout import rollout_episodes, sequential_paths
+from conbots_cli.learners.a2c import build_model, train_unit
+from conbots_cli.learners.chains import make_env
+from conbots_cli.learners.config import LearnerRunConfig
+from conbots_cli.learners.mlp_policy import MeanPolicy
 from conbots_cli.teachers import resolve_teacher
 
 HH = Path(__file__).resolve().parents[2] / "shared/reference/sax-eaai24/HH_teacher.zip"
@@ -60,7 +64,7 @@ def main() -> None:
     config = LearnerRunConfig()
     teacher = resolve_teacher(args.teacher)
     env = make_env(config, "connected", teacher)
-    model = build_model(config, env, 0)
+    model = build_model(config.a2c, env, 0)
     train_unit(model, 1500, 1, 2)
     state = {name: tensor.detach().numpy() for name, tensor in model.policy.state_dict().items()}
 

@@ -21,7 +21,10 @@ from pathlib import Path
 import torch
 
 from conbots_cli.learners import snapshots
-from conbots_cli.learners.training import LearnerRunConfig, build_model, derive_seed, make_env, train_unit
+from conbots_cli.learners.a2c import build_model, model_state, train_unit
+from conbots_cli.learners.chains import make_env
+from conbots_cli.learners.config import LearnerRunConfig
+from conbots_cli.learners.seeds import derive_seed
 from conbots_cli.teachers import resolve_teacher
 
 HH = Path(__file__).resolve().parents[2] / "shared/reference/sax-eaai24/HH_teacher.zip"
@@ -37,7 +40,7 @@ def main() -> None:
     torch.set_num_threads(1)
 
     config = LearnerRunConfig(steps_per_unit=args.steps)
-    model = build_model(config, make_env(config, args.condition, resolve_teacher(args.teacher)), derive_seed(0, 0, args.condition, 0, "init"))
+    model = build_model(config.a2c, make_env(config, args.condition, resolve_teacher(args.teacher)), derive_seed(0, 0, args.condition, 0, "init"))
     seconds, cpu = [], []
     for unit in range(1, args.units + 1):
         started, started_cpu = time.perf_counter(), time.process_time()
@@ -46,7 +49,7 @@ def main() -> None:
         cpu.append(time.process_time() - started_cpu)
     with tempfile.TemporaryDirectory() as directory:
         started = time.perf_counter()
-        snapshots.save_snapshot(model, Path(directory) / "unit-01", {"unit": 1})
+        snapshots.save_snapshot(Path(directory) / "unit-01", model_state(model), {"unit": 1})
         save = time.perf_counter() - started
     middle = statistics.median(seconds)
     print(f"teacher {args.teacher}; {args.condition}; {args.steps} steps per unit")
