@@ -13,11 +13,11 @@ import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import Field, ValidationError
+from pydantic import Field, ValidationError, model_serializer
 
 from conbots_cli.board.config import NoiseConfig
 from conbots_cli.board.envs import draw_episode
@@ -41,6 +41,18 @@ class EvaluationSettings(StrictModel):
     episodes: int = Field(ge=1)
     noise: NoiseConfig
     seed: int = Field(0, ge=0, description="evaluation seed: the episode set and its noise")
+    options: dict[str, Any] = Field(
+        default_factory=dict, description="the task's options for its episodes hook (task_options.<task>)"
+    )
+
+    @model_serializer(mode="wrap")
+    def _without_empty_options(self, handler: Any) -> dict[str, Any]:
+        """No ``options`` key when there are none: settings recorded before the field existed keep
+        their digest."""
+        data = handler(self)
+        if isinstance(data, dict) and not data.get("options", True):
+            data.pop("options")
+        return data
 
     def digest(self) -> str:
         """SHA-256 of the settings' canonical JSON (recorded in every result part)."""
@@ -71,7 +83,7 @@ class EvaluationSet:
 def evaluation_set(task: Task, settings: EvaluationSettings, offset: str | float) -> EvaluationSet:
     """The task's evaluation episodes and, per episode, its noise drawn from :func:`episode_seed`
     in the environment's reset order (:func:`conbots_cli.board.envs.draw_episode`)."""
-    targets = task.episodes("evaluate", settings.episodes, settings.seed, {"offset": offset})
+    targets = task.episodes("evaluate", settings.episodes, settings.seed, {"offset": offset, **settings.options})
     episodes, offsets, seeds = [], [], []
     for index, target in enumerate(targets):
         seed = episode_seed(settings.seed, task.name, index)

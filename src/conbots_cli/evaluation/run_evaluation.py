@@ -244,6 +244,14 @@ def plan_jobs(
     return jobs, evaluated, skipped
 
 
+def run_config(layout: runs.RunLayout, manifest: Mapping[str, Any]) -> LearnerRunConfig:
+    """The run's config from its manifest; :class:`ConbotsError` when it is not a valid one."""
+    try:
+        return LearnerRunConfig.model_validate(manifest["config"])
+    except Exception as exc:  # pydantic's ValidationError: the manifest was edited or is foreign
+        raise ConbotsError(f"{layout.manifest}: field config is not a valid learner-run config ({str(exc).splitlines()[0]})") from None
+
+
 def evaluate_run(
     run_dir: str | Path,
     tasks: Sequence[str],
@@ -259,6 +267,7 @@ def evaluate_run(
     on_event: runs.Report | None = None,
     on_plan: Any = None,
     executor: Executor | None = None,
+    task_options: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> EvaluateSummary:
     """Score every snapshot of the run at ``run_dir`` on each of ``tasks`` (see module docstring).
 
@@ -266,7 +275,8 @@ def evaluate_run(
     run's noise for the learner's view; ``seed`` is the evaluation seed. Finished parts are kept
     and skipped on a rerun; ``force`` redoes the named tasks under ``coupling``. Writes
     ``scores.parquet``, ``scores.csv`` and ``paths/<task>-<coupling>.npz``. ``on_plan(total)`` is
-    called with the number of (snapshot, task) evaluations to do.
+    called with the number of (snapshot, task) evaluations to do. ``task_options`` (per task name)
+    override the run's ``env.task_options`` for the evaluation episodes.
     """
     if coupling not in COUPLINGS:
         raise ConbotsError(f"--coupling {coupling!r}: expected one of {', '.join(COUPLINGS)}")
@@ -276,10 +286,7 @@ def evaluate_run(
         raise ConbotsError(f"--episodes {episodes}: expected a whole number >= 1")
     layout = runs.RunLayout(Path(run_dir))
     manifest = runs.require_manifest(layout)
-    try:
-        config = LearnerRunConfig.model_validate(manifest["config"])
-    except Exception as exc:  # pydantic's ValidationError: the manifest was edited or is foreign
-        raise ConbotsError(f"{layout.manifest}: field config is not a valid learner-run config ({str(exc).splitlines()[0]})") from None
+    config = run_config(layout, manifest)
     resolved = [get_task(name) for name in dict.fromkeys(name.lower() for name in tasks)]
     teacher_spec = run_teacher_spec(layout, manifest, teacher)
     resolve_teacher(teacher_spec)  # a corrupt teacher fails here, before any work starts
@@ -293,6 +300,7 @@ def evaluate_run(
             episodes=episodes or task.info.evaluation_size,
             noise=noise_config,
             seed=seed,
+            options={**config.env.task_options.get(task.name, {}), **(task_options or {}).get(task.name, {})},
         )
         for task in resolved
     ]

@@ -122,6 +122,7 @@ def make_env(config: LearnerRunConfig, condition: str, teacher: Any) -> LearnerE
             noise_level=env.noise.level,
             step_scale=env.step_scale,
             offset=env.offset,
+            task_options=env.options_for(env.task),
             teacher=teacher,
         )
     except ValueError as exc:

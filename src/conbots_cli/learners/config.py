@@ -68,6 +68,16 @@ class LearnerRunConfig(StrictModel):
             merged[name] = table.model_dump(mode="json") if isinstance(table, BaseModel) else table
         return {**rest, "hyperparameters": merged}
 
+    @model_validator(mode="before")
+    @classmethod
+    def _task_options_table(cls, data: Any) -> Any:
+        """A top-level ``[task_options.<task>]`` table is the board's ``env.task_options``."""
+        if isinstance(data, dict) and "task_options" in data:
+            env = dict(data.get("env") or {})
+            env["task_options"] = {**(env.get("task_options") or {}), **(data["task_options"] or {})}
+            data = {**{key: value for key, value in data.items() if key != "task_options"}, "env": env}
+        return data
+
     @field_validator("conditions", mode="before")
     @classmethod
     def _split_conditions(cls, value: Any) -> Any:

@@ -26,6 +26,10 @@ Minimal plugin::
 
 A run then trains it with ``algo = "mine"`` in its config (its hyper-parameters in a table named
 after the algorithm, ``[mine]``).
+
+Worker processes (``--workers N`` > 1) start fresh and find plugins through their entry points
+only: a plugin object registered at run time on the manager (as the tests do) is seen by work run
+in the registering process (one worker), not by spawned workers.
 """
 
 from __future__ import annotations

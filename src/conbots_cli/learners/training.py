@@ -115,7 +115,9 @@ def train_run(
     manifest = build_manifest(config, teacher)
     runs.prepare_run(layout, manifest, force)
     granularity = config.algorithm.unit_granularity(config.params)
-    plan = unit_plan(config.steps_per_unit, granularity, training_episode_length(config.env.task, config.env.offset))
+    plan = unit_plan(config.steps_per_unit, granularity, training_episode_length(
+        config.env.task, config.env.offset, config.env.options_for(config.env.task)
+    ))
     notes = plan.notes()
     if teacher.get("modality") and teacher["modality"] != config.env.coupling.modality and config.env.coupling.stiffness is None:
         notes.append(

@@ -12,7 +12,9 @@ at any rollout boundary), and the next unit starts a fresh episode.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from conbots_cli.tasks import get_task
 
@@ -44,7 +46,8 @@ class UnitPlan:
         notes = []
         if not self.whole_rollouts:
             notes.append(
-                f"{self.steps} steps per unit is not a multiple of A2C's n_steps: each unit trains "
+                f"{self.steps} steps per unit is not a multiple of the learner's rollout length "
+                f"({self.trained_steps // self.rollouts} steps, A2C's n_steps): each unit trains "
                 f"{self.trained_steps} steps ({self.rollouts} whole rollouts)"
             )
         if not self.whole_episodes:
@@ -63,9 +66,11 @@ def unit_plan(steps: int, n_steps: int, episode_length: int) -> UnitPlan:
     return UnitPlan(steps, rollouts, trained, episode_length, trained / episode_length)
 
 
-def training_episode_length(task: str, offset: str | float) -> int:
-    """Length T of one training episode of ``task`` with the FC ``offset`` option (drawn with seed 0)."""
-    return int(get_task(task).episodes("train", 1, 0, {"offset": offset})[0].shape[0])
+def training_episode_length(task: str, offset: str | float, options: Mapping[str, Any] | None = None) -> int:
+    """Length T of one training episode of ``task`` with the task's ``options`` (default: the FC
+    ``offset`` option alone), drawn with seed 0."""
+    chosen = dict(options) if options is not None else {"offset": offset}
+    return int(get_task(task).episodes("train", 1, 0, chosen)[0].shape[0])
 
 
 __all__ = ["UnitPlan", "training_episode_length", "unit_plan"]
