@@ -17,8 +17,6 @@ from conbots_cli.data.expert import ExpertDataset, save_expert_dataset
 from conbots_cli.teachers.gail import (
     Discriminator,
     GailTrainer,
-    TeacherTrainingConfig,
-    _tensor,
     bernoulli_entropy,
     discriminator_features,
     discriminator_loss,
@@ -26,10 +24,12 @@ from conbots_cli.teachers.gail import (
     fit_normaliser,
     iteration_seeds,
     policy_teacher,
-    torch_threads,
-    train_teacher,
+    tensor,
 )
-from conbots_cli.teachers.quality import fc_evaluation_targets, rollout_teacher, tracking_quality
+from conbots_cli.teachers.torch_threads import torch_threads
+from conbots_cli.teachers.training import train_teacher
+from conbots_cli.teachers.training_config import TeacherTrainingConfig
+from conbots_cli.teachers.quality import evaluation_targets, rollout_teacher, tracking_quality
 from conbots_cli.teachers import OracleTeacher, load_teacher, resolve_teacher
 
 TINY = {
@@ -43,7 +43,7 @@ TINY = {
 
 def oracle_expert(trajectories: int = 6, length: int = 60, modality: str = "HH") -> ExpertDataset:
     """Demonstrations of the oracle teacher on the first ``length`` rows of FC episodes."""
-    targets = [episode[:length] for episode in fc_evaluation_targets(trajectories, seed=3)]
+    targets = [episode[:length] for episode in evaluation_targets(trajectories, seed=3)]
     env = TeacherTrainingConfig.model_validate({"env": {"coupling": {"modality": modality}}}).env
     rollouts = rollout_teacher(OracleTeacher(), targets, list(range(100, 100 + trajectories)), env)
     starts = np.concatenate([np.arange(length) == 0 for _ in rollouts])
@@ -74,7 +74,7 @@ def test_discriminator_separates_obviously_different_data() -> None:
     th.manual_seed(0)
     discriminator = Discriminator(mean, std)
     optimizer = th.optim.Adam(discriminator.parameters(), lr=1e-2)
-    obs, e_act, g_act = _tensor(observations), _tensor(expert_actions), _tensor(generator_actions)
+    obs, e_act, g_act = tensor(observations), tensor(expert_actions), tensor(generator_actions)
     with torch_threads(1):
         for _ in range(60):
             loss, stats = discriminator_loss(discriminator, obs, e_act, obs, g_act, 0.001)
@@ -138,15 +138,22 @@ def test_relabelled_rewards_are_the_discriminators(expert: ExpertDataset) -> Non
     config = TeacherTrainingConfig.model_validate(TINY)
     trainer = GailTrainer(config, expert)
     model = trainer.model
-    trainer.vec_env.seed(1)
-    model._last_obs = trainer.vec_env.reset()
-    model.collect_rollouts(trainer.vec_env, trainer.callback, model.rollout_buffer, n_rollout_steps=64)
     buffer = model.rollout_buffer
-    bootstrap = buffer.rewards.copy()
+    seen: dict[str, np.ndarray] = {}
+    relabel = trainer.reward_callback._relabel
+
+    def spy(last_values, dones):  # what the rollout held before the GAIL reward was added
+        seen["bootstrap"] = buffer.rewards.copy()
+        relabel(last_values, dones)
+
+    trainer.reward_callback._relabel = spy
+    trainer.vec_env.seed(1)
+    model.learn(total_timesteps=64, callback=trainer.reward_callback, log_interval=None)
+    bootstrap = seen["bootstrap"]
     # 64 steps over 60-step episodes: the zeroed env reward leaves only SB3's time-limit
     # bootstrap gamma * V(s_60) at the truncated step.
     assert np.flatnonzero(bootstrap.reshape(-1)).tolist() == [59]
-    rewards = trainer._relabel()
+    rewards = trainer._rewards[-1]
     observations = buffer.observations.reshape(-1, 6)
     actions = physics.clip_actions(buffer.actions.reshape(-1, 2))
     np.testing.assert_allclose(buffer.rewards.reshape(-1), trainer.discriminator.reward(observations, actions) + bootstrap.reshape(-1), rtol=1e-6)

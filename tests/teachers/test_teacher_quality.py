@@ -14,7 +14,7 @@ from conbots_cli.board.envs import TeacherEnv
 from conbots_cli.data.expert import ExpertDataset, save_expert_dataset
 from conbots_cli.teachers.quality import (
     discriminability,
-    fc_evaluation_targets,
+    evaluation_targets,
     roc_auc,
     rollout_teacher,
     split_trajectories,
@@ -43,7 +43,7 @@ class DriftTeacher(BatchTeacher):
 def oracle_dataset(count: int, length: int, seed: int, modality: str = "HH") -> ExpertDataset:
     """Demonstrations of the oracle on short FC episodes (a stand-in for human data)."""
     env = EnvConfig.model_validate({"coupling": {"modality": modality}})
-    targets = [episode[:length] for episode in fc_evaluation_targets(count, seed=seed)]
+    targets = [episode[:length] for episode in evaluation_targets(count, seed=seed)]
     rollouts = rollout_teacher(OracleTeacher(), targets, list(range(1000, 1000 + count)), env)
     return ExpertDataset(
         observations=np.concatenate([r.observations for r in rollouts]),
@@ -56,7 +56,7 @@ def oracle_dataset(count: int, length: int, seed: int, modality: str = "HH") -> 
 
 
 def test_rollouts_reproduce_the_teacher_env_exactly() -> None:
-    targets = [episode[:length] for episode, length in zip(fc_evaluation_targets(3, seed=1), (40, 55, 40))]
+    targets = [episode[:length] for episode, length in zip(evaluation_targets(3, seed=1), (40, 55, 40))]
     env_config = EnvConfig.model_validate({"coupling": {"modality": "LH"}, "noise": {"kind": "uniform"}})
     teacher = DriftTeacher()
     rollouts = rollout_teacher(teacher, targets, [7, 8, 9], env_config)

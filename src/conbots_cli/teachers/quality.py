@@ -9,7 +9,7 @@ Two questions, both with the heuristic learner attached and coupled as in teache
 * **Indistinguishability** — does it move like the human teachers? The expert trajectories are split
   (by trajectory, seeded) into a training and a held-out half. The teacher is run on the *same
   target paths* as the expert trajectories (so the two differ in behaviour, not in the task), a
-  fresh discriminator (the GAIL architecture, :class:`~conbots_cli.teachers.gail.Discriminator`) is trained to
+  fresh discriminator (the GAIL architecture, :class:`~conbots_cli.teachers.gail.discriminator.Discriminator`) is trained to
   tell the teacher's transitions from the expert's on the training half, and its ROC AUC on the
   held-out half is reported: 0.5 means indistinguishable, 1.0 perfectly separable. The AUC is the
   Mann–Whitney U statistic of the expert's scores against the teacher's divided by ``n_e·n_t``
@@ -17,7 +17,7 @@ Two questions, both with the heuristic learner attached and coupled as in teache
 
 The teacher acts deterministically (its mean action clipped to the box), as it does when attached to
 a learner. The heuristic learner's noise defaults to teacher training's
-(:data:`~conbots_cli.teachers.gail.TEACHER_NOISE`: uniform, radius 3). Expert actions are clipped to the action box like in GAIL's default, so the discriminator
+(:data:`~conbots_cli.teachers.training_config.TEACHER_NOISE`: uniform, radius 3). Expert actions are clipped to the action box like in GAIL's default, so the discriminator
 cannot win on the few human moves larger than any teacher can make.
 
 Rollouts reproduce :class:`~conbots_cli.board.envs.TeacherEnv` exactly: episode ``i`` follows
@@ -43,8 +43,16 @@ from conbots_cli.board.config import EnvConfig
 from conbots_cli.board.envs import draw_episode
 from conbots_cli.data.expert import ExpertDataset
 from conbots_cli.board.teacher_interface import BatchTeacher
+from conbots_cli.tasks import get_task
+from conbots_cli.teachers.gail.discriminator import Discriminator, discriminator_loss, fit_normaliser, tensor
+from conbots_cli.teachers.gail.environment import expert_target_paths
+from conbots_cli.teachers.torch_threads import torch_threads
+from conbots_cli.teachers.training_config import TeacherEnvConfig
 
 FloatArray = NDArray[np.float64]
+
+DEFAULT_TASK = "fc"
+"""The task a teacher is measured on when its training config names none (the paper's)."""
 
 QUALITY_SEED = 0
 
@@ -75,11 +83,9 @@ def rollout_teacher(
 
     ``seeds[i]`` seeds episode ``i`` exactly as ``TeacherEnv.reset(seed=seeds[i],
     options={"target": targets[i]})`` would; ``env`` gives the coupling, noise and step scale
-    (default: teacher training's, :class:`~conbots_cli.teachers.gail.TeacherEnvConfig`). Episodes of equal length are stepped as one batch.
+    (default: teacher training's, :class:`~conbots_cli.teachers.training_config.TeacherEnvConfig`). Episodes of equal length are stepped as one batch.
     """
     if env is None:
-        from conbots_cli.teachers.gail import TeacherEnvConfig
-
         env = TeacherEnvConfig()
     if len(targets) != len(seeds):
         raise ValueError(f"{len(targets)} targets but {len(seeds)} seeds")
@@ -131,26 +137,31 @@ def rollout_teacher(
     return [rollout for rollout in results if rollout is not None]
 
 
-def fc_evaluation_targets(count: int, seed: int = QUALITY_SEED) -> list[FloatArray]:
-    """``count`` fixed FC evaluation episodes ``(T, 2)`` (the FC task's evaluation set)."""
-    from conbots_cli.tasks import plugins
-
-    return plugins.get_task("fc").episodes("evaluate", count, seed)
+def evaluation_targets(count: int, seed: int = QUALITY_SEED, task: str = DEFAULT_TASK) -> list[FloatArray]:
+    """``count`` fixed evaluation episodes ``(T, 2)`` of ``task`` (its evaluation set, default FC)."""
+    return get_task(task).episodes("evaluate", count, seed)
 
 
 def tracking_quality(
-    teacher: BatchTeacher, episodes: int = 10, env: EnvConfig | None = None, seed: int = QUALITY_SEED
+    teacher: BatchTeacher,
+    episodes: int = 10,
+    env: EnvConfig | None = None,
+    seed: int = QUALITY_SEED,
+    task: str | None = None,
 ) -> dict[str, float]:
-    """FC tracking of ``teacher``'s own path (heuristic learner coupled) on ``episodes`` fixed FC
-    evaluation episodes (seed ``seed``; episode ``i`` uses noise seed ``seed + i``).
+    """Tracking of ``teacher``'s own path (heuristic learner coupled) on ``episodes`` fixed
+    evaluation episodes of ``task`` (default: the task of ``env``, the teacher's training config,
+    else FC), seed ``seed``; episode ``i`` uses noise seed ``seed + i``. Paths are scored by the
+    task's own rule (FC: :func:`scoring.score_absolute`).
 
-    Returns ``tracking_similarity`` (mean FC similarity in [0, 1]), ``tracking_frechet`` (mean
+    Returns ``tracking_similarity`` (mean similarity in [0, 1]), ``tracking_frechet`` (mean
     discrete Fréchet distance, board units) and ``teacher_target_distance`` (mean ‖Υ − Ψ‖ over all
     steps, board units; Υ after each step against the row it acted on).
     """
-    targets = fc_evaluation_targets(episodes, seed)
+    resolved = get_task(task or (env.task if env is not None else DEFAULT_TASK))
+    targets = resolved.episodes("evaluate", episodes, seed)
     rollouts = rollout_teacher(teacher, targets, [seed + i for i in range(episodes)], env)
-    scores = [scoring.score_absolute(rollout.teacher, rollout.target) for rollout in rollouts]
+    scores = [resolved.score(rollout.teacher, rollout.target) for rollout in rollouts]
     distances = [np.linalg.norm(rollout.teacher - rollout.target, axis=1).mean() for rollout in rollouts]
     return {
         "tracking_similarity": float(np.mean([score.similarity for score in scores])),
@@ -192,9 +203,7 @@ def train_fresh_discriminator(
 ) -> Any:
     """A GAIL-architecture discriminator trained with Adam on balanced minibatches of expert (1)
     and teacher (0) transitions; plain BCE, no entropy bonus. Returns the trained module.
-    ``threads``: torch threads while training (:func:`conbots_cli.teachers.gail.torch_threads`)."""
-    from conbots_cli.teachers.gail import torch_threads
-
+    ``threads``: torch threads while training (:func:`conbots_cli.teachers.torch_threads.torch_threads`)."""
     with torch_threads(threads):
         return _train_fresh_discriminator(
             expert_observations, expert_actions, teacher_observations, teacher_actions,
@@ -214,8 +223,6 @@ def _train_fresh_discriminator(
     hidden: Sequence[int],
     seed: int,
 ) -> Any:
-    from conbots_cli.teachers.gail import Discriminator, _tensor, discriminator_loss, fit_normaliser
-
     generator = th.Generator().manual_seed(int(seed))
     th_state = th.random.get_rng_state()
     th.manual_seed(int(seed))
@@ -223,8 +230,8 @@ def _train_fresh_discriminator(
     discriminator = Discriminator(mean, std, hidden)
     th.random.set_rng_state(th_state)
     optimizer = th.optim.Adam(discriminator.parameters(), lr=learning_rate)
-    expert_obs, expert_act = _tensor(expert_observations), _tensor(expert_actions)
-    teacher_obs, teacher_act = _tensor(teacher_observations), _tensor(teacher_actions)
+    expert_obs, expert_act = tensor(expert_observations), tensor(expert_actions)
+    teacher_obs, teacher_act = tensor(teacher_observations), tensor(teacher_actions)
     size = min(batch_size, expert_obs.shape[0], teacher_obs.shape[0])
     for _ in range(steps):
         e = th.randint(expert_obs.shape[0], (size,), generator=generator)
@@ -250,11 +257,7 @@ def discriminability(
     with the coupling of ``env`` (the expert's modality unless given). Returns ``auc`` (held-out),
     ``auc_train`` (on the training half, for overfitting), and the sizes of both halves.
     """
-    from conbots_cli.teachers.gail import expert_target_paths
-
     if env is None:
-        from conbots_cli.teachers.gail import TeacherEnvConfig
-
         env = TeacherEnvConfig.model_validate({"coupling": {"modality": expert.modality}})
     targets = expert_target_paths(expert)
     trajectories = [pair for pair in expert.trajectories() if pair[0].shape[0] >= 2]
@@ -307,7 +310,7 @@ def teacher_summary(
 __all__ = [
     "Rollout",
     "discriminability",
-    "fc_evaluation_targets",
+    "evaluation_targets",
     "roc_auc",
     "rollout_teacher",
     "split_trajectories",

@@ -1,0 +1,233 @@
+"""The teacher training loop over the registry's protocol: output folder, snapshots, metrics, resume.
+
+Whatever the algorithm (:mod:`conbots_cli.teachers.registry`), :func:`train_teacher` claims the
+output folder (``manifest.json``), runs the trainer's iterations, appends every iteration's metrics
+to ``metrics.jsonl``, saves ``snapshots/NN/`` (teacher and training state) on the schedule of
+:meth:`~conbots_cli.teachers.training_config.TeacherTrainingConfig.snapshot_iterations`, resumes
+from the last complete snapshot, and copies the last snapshot's teacher to ``teacher/``.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from conbots_cli.data.expert import ExpertDataset
+from conbots_cli.errors import ConbotsError
+from conbots_cli.runtime.io import write_json_atomic, write_text_atomic
+from conbots_cli.runtime.versions import package_versions
+from conbots_cli.teachers.files import load_teacher, save_teacher
+from conbots_cli.teachers.policies import MlpTeacher
+from conbots_cli.teachers.registry import get_teacher_algorithm
+from conbots_cli.teachers.training_config import TeacherTrainingConfig
+from conbots_cli.teachers.training_state import STATE_CARD, load_training_state, save_training_state
+
+METRICS_FILE = "metrics.jsonl"
+MANIFEST_FILE = "manifest.json"
+SNAPSHOTS_DIR = "snapshots"
+FINAL_DIR = "teacher"
+
+
+@dataclass
+class TrainingResult:
+    """What :func:`train_teacher` produced: the final teacher's directory, the snapshot
+    directories (in order), the metrics of every iteration and whether it resumed."""
+
+    teacher_dir: Path
+    snapshot_dirs: list[Path]
+    metrics: list[dict[str, Any]]
+    resumed_from: int | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def snapshot_dir(out: Path, index: int) -> Path:
+    return out / SNAPSHOTS_DIR / f"{index:02d}"
+
+
+def _completed_snapshots(out: Path, count: int) -> list[int]:
+    """Indices (1-based) of snapshots whose teacher card and training state are both written."""
+    done = []
+    for index in range(1, count + 1):
+        directory = snapshot_dir(out, index)
+        if (directory / "teacher.json").is_file() and (directory / STATE_CARD).is_file():
+            done.append(index)
+        else:
+            break
+    return done
+
+
+def _read_metrics(path: Path, up_to: int) -> list[dict[str, Any]]:
+    if not path.is_file():
+        return []
+    lines = []
+    for line in path.read_text(encoding="utf-8").splitlines():
+        if line.strip():
+            entry = json.loads(line)
+            if entry["iteration"] <= up_to:
+                lines.append(entry)
+    return lines
+
+
+def _config_for_manifest(config: TeacherTrainingConfig) -> dict[str, Any]:
+    return json.loads(config.model_dump_json())
+
+
+def prepare_output(out: Path, manifest: dict[str, Any], resume: bool, force: bool) -> list[dict[str, Any]]:
+    """Claim ``out`` for a run with ``manifest``; returns ``[previous manifest]`` when resuming a
+    run found there, else ``[]``.
+
+    A folder holding another run is an error unless ``resume`` (the config and data must match)
+    or ``force`` (the run's own files are removed first).
+    """
+    manifest_path = out / MANIFEST_FILE
+    if out.exists() and not out.is_dir():
+        raise ConbotsError(f"output {out}: exists and is not a directory")
+    if manifest_path.is_file():
+        if force:
+            for name in (SNAPSHOTS_DIR, FINAL_DIR):
+                shutil.rmtree(out / name, ignore_errors=True)
+            for name in (METRICS_FILE, MANIFEST_FILE):
+                (out / name).unlink(missing_ok=True)
+        elif resume:
+            try:
+                previous = json.loads(manifest_path.read_text(encoding="utf-8"))
+            except (OSError, ValueError) as exc:
+                raise ConbotsError(f"{manifest_path}: unreadable ({exc}); use --force to start over") from None
+            for key in ("config", "data_checksum"):
+                if previous.get(key) != manifest.get(key):
+                    differing = key
+                    if key == "config":
+                        differing = next(
+                            (f"config.{k}" for k in manifest["config"] if previous.get("config", {}).get(k) != manifest["config"][k]),
+                            "config",
+                        )
+                    raise ConbotsError(
+                        f"{out}: cannot resume, {differing} differs from the run there; use the same settings or --force"
+                    )
+            return [previous]
+        else:
+            raise ConbotsError(f"{out}: holds a teacher training run; pass --resume to continue it or --force to start over")
+    elif not force and any((out / name).exists() for name in (SNAPSHOTS_DIR, FINAL_DIR, METRICS_FILE)):
+        raise ConbotsError(f"{out}: holds teacher files without a manifest; use --force to start over")
+    out.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(manifest_path, manifest)
+    return []
+
+
+def train_teacher(
+    config: TeacherTrainingConfig,
+    expert: ExpertDataset,
+    out: str | Path,
+    *,
+    data_checksum: str,
+    data_source: str | None = None,
+    resume: bool = False,
+    force: bool = False,
+    metric_fn: Callable[[MlpTeacher], dict[str, float]] | None = None,
+    on_iteration: Callable[[dict[str, Any]], None] | None = None,
+    on_rollout: Callable[[int], None] | None = None,
+    threads: int | None = 1,
+) -> TrainingResult:
+    """Train a teacher with ``config.algorithm`` (:mod:`conbots_cli.teachers.registry`, default GAIL)
+    on ``expert``; write snapshots, metrics and the final teacher to ``out``.
+
+    Layout of ``out``: ``manifest.json`` (config, versions, data checksum), ``metrics.jsonl`` (one
+    JSON object per iteration), ``snapshots/NN/`` (``teacher.safetensors`` + ``teacher.json`` and
+    the training state, for ``NN`` = 01 … ``config.snapshots``) and ``teacher/`` (the final teacher,
+    a copy of the last snapshot's). With ``resume`` the run continues after the last complete
+    snapshot (a finished run is left as it is). ``on_iteration(metrics)`` and
+    ``on_rollout(steps)`` report progress; ``threads``: torch threads (:func:`torch_threads`).
+    """
+    out = Path(out)
+    stiffness = config.env.coupling.resolve()
+    manifest = {
+        "kind": "conbots.train-teacher",
+        "config": _config_for_manifest(config),
+        "data_checksum": data_checksum,
+        "data_source": data_source,
+        "modality": config.env.coupling.modality if config.env.coupling.stiffness is None else None,
+        "stiffness": [stiffness.teacher, stiffness.learner],
+        "iterations": config.iterations,
+        "snapshot_iterations": config.snapshot_iterations(),
+        "seed": config.seed,
+        "versions": package_versions(),
+    }
+    found = prepare_output(out, manifest, resume, force)
+
+    trainer = get_teacher_algorithm(config.algorithm).make_trainer(config, expert, metric_fn, threads)
+    schedule = config.snapshot_iterations()
+    done = _completed_snapshots(out, len(schedule)) if found else []
+    resumed_from = None
+    pretrain_stats: dict[str, float] = {}
+    if done:
+        tensors, meta = load_training_state(snapshot_dir(out, done[-1]))
+        trainer.load_state(tensors, meta)
+        resumed_from = trainer.iteration
+    else:
+        pretrain_stats = trainer.pretrain()
+    metrics_path = out / METRICS_FILE
+    metrics = _read_metrics(metrics_path, trainer.iteration)
+    write_text_atomic(metrics_path, "".join(json.dumps(entry) + "\n" for entry in metrics))
+
+    def card(index: int, iteration_metrics: dict[str, Any]) -> dict[str, Any]:
+        return {
+            "modality": manifest["modality"],
+            "stiffness": manifest["stiffness"],
+            "source": "gail",
+            "data_checksum": data_checksum,
+            "data_source": data_source,
+            "hyperparameters": manifest["config"],
+            "metrics": iteration_metrics,
+            "snapshot": {
+                "index": index,
+                "of": len(schedule),
+                "iteration": trainer.iteration,
+                "timesteps": int(trainer.timesteps),
+            },
+        }
+
+    with open(metrics_path, "a", encoding="utf-8") as stream:
+        while trainer.iteration < config.iterations:
+            iteration_metrics = trainer.run_iteration(on_rollout)
+            if trainer.iteration == 1:
+                iteration_metrics.update(pretrain_stats)
+            metrics.append(iteration_metrics)
+            stream.write(json.dumps(iteration_metrics) + "\n")
+            stream.flush()
+            if trainer.iteration in schedule:
+                index = schedule.index(trainer.iteration) + 1
+                directory = snapshot_dir(out, index)
+                save_teacher(trainer.teacher(), directory, card(index, iteration_metrics))
+                save_training_state(trainer, directory)
+            if on_iteration is not None:
+                on_iteration(iteration_metrics)
+
+    last = snapshot_dir(out, len(schedule))
+    final = out / FINAL_DIR
+
+
+    last_teacher = load_teacher(last)
+    final_card = dict(last_teacher.card)
+    final_card["final"] = True
+    save_teacher(last_teacher, final, final_card)
+    return TrainingResult(
+        teacher_dir=final,
+        snapshot_dirs=[snapshot_dir(out, index) for index in range(1, len(schedule) + 1)],
+        metrics=metrics,
+        resumed_from=resumed_from,
+    )
+
+
+def iter_metrics(path: str | Path) -> Iterator[dict[str, Any]]:
+    """The entries of a ``metrics.jsonl`` file, in order."""
+    with open(path, encoding="utf-8") as stream:
+        for line in stream:
+            if line.strip():
+                yield json.loads(line)
+
+
+__all__ = ["TrainingResult", "iter_metrics", "prepare_output", "snapshot_dir", "train_teacher"]
