@@ -99,7 +99,8 @@ def train_teacher_command(
     from conbots_cli.board import physics
     from conbots_cli.runtime.config import build_config
     from conbots_cli.data.expert import load_expert_dataset
-    from conbots_cli.teachers.gail import TeacherTrainingConfig, train_teacher
+    from conbots_cli.teachers.training import train_teacher
+    from conbots_cli.teachers.training_config import TeacherTrainingConfig
     from conbots_cli.runtime.io import sha256_file
     from conbots_cli.teachers.quality import tracking_quality
 
@@ -198,10 +199,10 @@ def teacher_card_command(
     discriminator tells it from the expert (held-out ROC AUC; 0.5 = indistinguishable)."""
     from conbots_cli.board import physics
     from conbots_cli.data.expert import load_expert_dataset
-    from conbots_cli.teachers.gail import TeacherEnvConfig
+    from conbots_cli.teachers.training_config import TeacherEnvConfig
     from conbots_cli.runtime.io import write_json_atomic
     from conbots_cli.teachers.quality import teacher_summary
-    from conbots_cli.teachers.policies import resolve_teacher
+    from conbots_cli.teachers import resolve_teacher
 
     if modality is not None and modality.upper() not in physics.MODALITIES:
         raise ConbotsError(f"--modality {modality!r}: expected one of {', '.join(physics.MODALITIES)}")
