@@ -20,7 +20,7 @@ from conbots_cli.analysis.hypotheses import (
     run_hypotheses,
 )
 from conbots_cli.reporting import report
-from conbots_cli.runtime.plugins import PluginError, hookimpl, new_plugin_manager
+from conbots_cli.runtime.plugins import PluginError, hookimpl, new_plugin_manager, plugin_manager
 
 
 class LastUnit:
@@ -103,3 +103,16 @@ def test_a_broken_or_duplicate_entry_is_a_plugin_error():
         HypothesisRegistry(new_plugin_manager([Broken()]))
     with pytest.raises(PluginError, match="'H2' .* already registered"):
         HypothesisRegistry(new_plugin_manager([Duplicate()]))
+
+
+def test_a_plugin_on_the_shared_manager_reaches_the_default_report(hand_run: Path, tmp_path: Path):
+    """As an installed plugin (entry point) would: registered on the process's plugin manager."""
+    plugin = ToyPlugin()
+    plugin_manager().register(plugin, name="toy-hypotheses")
+    try:
+        assert get_hypotheses().names[-1] == "H5"
+        built = report.build_report(hand_run, tmp_path / "out")
+        assert "| task | modality | H1 | H2 | H3 | H4 | H5 |" in built.markdown.read_text(encoding="utf-8")
+    finally:
+        plugin_manager().unregister(plugin)
+    assert "H5" not in get_hypotheses().names
