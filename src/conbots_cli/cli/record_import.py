@@ -97,7 +97,7 @@ def record_import(
         ):
             if given != default:
                 raise ConbotsError(f"{flag}: an archive's demonstrations are imported as stored; the option is for recordings")
-        from conbots_cli.data.sax import import_archive
+        from conbots_cli.teachers.archive_import import import_archive
 
         result = import_archive(file, out, modality=modality, command=command, with_teacher=not no_teacher)
     else:

@@ -49,6 +49,7 @@ from conbots_cli import __version__
 from conbots_cli.board import physics
 from conbots_cli.tasks import fc_cursor
 from conbots_cli.errors import ConbotsError
+from conbots_cli.data.sax import load_archive_expert_dataset, modality_from_name
 from conbots_cli.data.recordings import (
     Calibration,
     RecordingTable,
@@ -354,8 +355,6 @@ def simulated_summaries(
 
 def archive_summaries(archive_dir: str | Path) -> dict[str, dict[str, float | int]]:
     """Summary statistics of the human demonstrations in ``archive_dir/*_teacher.zip``."""
-    from conbots_cli.data.sax import load_archive_expert_dataset, modality_from_name
-
     archive_dir = Path(archive_dir)
     found = sorted(p for p in archive_dir.glob("*.zip") if modality_from_name(p))
     if not found:

@@ -10,7 +10,6 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import re
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -18,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from conbots_cli.board import physics
+from conbots_cli.data.sax import modality_from_name
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.io import sha256_file
 from conbots_cli.teachers.policies import MlpTeacher
@@ -57,12 +57,6 @@ def _read_member(archive: zipfile.ZipFile, name: str, where: str) -> bytes:
         return archive.read(name)
     except (zipfile.BadZipFile, OSError, EOFError, ValueError) as exc:  # CRC errors, truncated data
         raise ConbotsError(f"{where}: member {name!r} is corrupt ({exc})") from None
-
-
-def modality_from_name(name: str) -> str | None:
-    """The modality that an archive's file name starts with (``HH_teacher.zip`` → ``"HH"``)."""
-    match = re.match(r"^(HH|HL|LH|LL)(?![A-Za-z0-9])", Path(name).name.upper())
-    return match.group(1) if match else None
 
 
 def _archive_hyperparameters(raw: bytes | None) -> dict[str, Any] | None:
