@@ -10,15 +10,14 @@ from the last complete snapshot, and copies the last snapshot's teacher to ``tea
 from __future__ import annotations
 
 import json
-import shutil
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from conbots_cli.data.expert import ExpertDataset
-from conbots_cli.errors import ConbotsError
-from conbots_cli.runtime.io import write_json_atomic, write_text_atomic
+from conbots_cli.runtime.io import write_text_atomic
+from conbots_cli.runtime.run_folder import FolderMessages, RunFolder, differences, flatten
 from conbots_cli.runtime.versions import package_versions
 from conbots_cli.teachers.files import load_teacher, save_teacher
 from conbots_cli.teachers.policies import MlpTeacher
@@ -76,46 +75,43 @@ def _config_for_manifest(config: TeacherTrainingConfig) -> dict[str, Any]:
     return json.loads(config.model_dump_json())
 
 
+TEACHER_RUN_FORMAT = "conbots.train-teacher"
+"""The ``format`` (and, as before, ``kind``) field of a teacher training manifest."""
+MESSAGES = FolderMessages(
+    label="output",
+    kind="teacher training",
+    not_a_directory="output {root}: exists and is not a directory",
+    not_ours="{root}: holds teacher files without a manifest; use --force to start over",
+    needs_resume="{root}: holds a teacher training run; pass --resume to continue it or --force to start over",
+    different="{root}: cannot resume, {field} differs from the run there; use the same settings or --force",
+)
+
+
+def _run_differences(old: dict[str, Any], new: dict[str, Any]) -> list[tuple[str, Any, Any]]:
+    """What must match to resume: the config (field by field, ``config.seed``) and the data."""
+    def identity_of(manifest: dict[str, Any]) -> dict[str, Any]:
+        return flatten({"config": manifest.get("config") or {}, "data_checksum": manifest.get("data_checksum")})
+
+    return differences(identity_of(old), identity_of(new))
+
+
+def teacher_run_folder(out: str | Path) -> RunFolder:
+    """The run folder of a teacher training run: it owns ``snapshots/``, ``teacher/``,
+    ``metrics.jsonl`` and ``manifest.json`` (:class:`~conbots_cli.runtime.run_folder.RunFolder`)."""
+    return RunFolder(out, TEACHER_RUN_FORMAT, (SNAPSHOTS_DIR, FINAL_DIR, METRICS_FILE), messages=MESSAGES, required=("config",))
+
+
 def prepare_output(out: Path, manifest: dict[str, Any], resume: bool, force: bool) -> list[dict[str, Any]]:
-    """Claim ``out`` for a run with ``manifest``; returns ``[previous manifest]`` when resuming a
-    run found there, else ``[]``.
+    """Claim ``out`` for a run with ``manifest`` (:func:`teacher_run_folder`); returns ``[previous
+    manifest]`` when resuming a run found there, else ``[]``.
 
     A folder holding another run is an error unless ``resume`` (the config and data must match)
     or ``force`` (the run's own files are removed first).
     """
-    manifest_path = out / MANIFEST_FILE
-    if out.exists() and not out.is_dir():
-        raise ConbotsError(f"output {out}: exists and is not a directory")
-    if manifest_path.is_file():
-        if force:
-            for name in (SNAPSHOTS_DIR, FINAL_DIR):
-                shutil.rmtree(out / name, ignore_errors=True)
-            for name in (METRICS_FILE, MANIFEST_FILE):
-                (out / name).unlink(missing_ok=True)
-        elif resume:
-            try:
-                previous = json.loads(manifest_path.read_text(encoding="utf-8"))
-            except (OSError, ValueError) as exc:
-                raise ConbotsError(f"{manifest_path}: unreadable ({exc}); use --force to start over") from None
-            for key in ("config", "data_checksum"):
-                if previous.get(key) != manifest.get(key):
-                    differing = key
-                    if key == "config":
-                        differing = next(
-                            (f"config.{k}" for k in manifest["config"] if previous.get("config", {}).get(k) != manifest["config"][k]),
-                            "config",
-                        )
-                    raise ConbotsError(
-                        f"{out}: cannot resume, {differing} differs from the run there; use the same settings or --force"
-                    )
-            return [previous]
-        else:
-            raise ConbotsError(f"{out}: holds a teacher training run; pass --resume to continue it or --force to start over")
-    elif not force and any((out / name).exists() for name in (SNAPSHOTS_DIR, FINAL_DIR, METRICS_FILE)):
-        raise ConbotsError(f"{out}: holds teacher files without a manifest; use --force to start over")
-    out.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(manifest_path, manifest)
-    return []
+    _, previous = teacher_run_folder(out).claim(
+        manifest, force, compare=_run_differences, carry=(), resume=resume, only_owned_block=True
+    )
+    return [] if previous is None else [previous]
 
 
 def train_teacher(
@@ -145,7 +141,8 @@ def train_teacher(
     out = Path(out)
     stiffness = config.env.coupling.resolve()
     manifest = {
-        "kind": "conbots.train-teacher",
+        "format": TEACHER_RUN_FORMAT,
+        "kind": TEACHER_RUN_FORMAT,
         "config": _config_for_manifest(config),
         "data_checksum": data_checksum,
         "data_source": data_source,
@@ -230,4 +227,12 @@ def iter_metrics(path: str | Path) -> Iterator[dict[str, Any]]:
                 yield json.loads(line)
 
 
-__all__ = ["TrainingResult", "iter_metrics", "prepare_output", "snapshot_dir", "train_teacher"]
+__all__ = [
+    "TEACHER_RUN_FORMAT",
+    "TrainingResult",
+    "iter_metrics",
+    "prepare_output",
+    "snapshot_dir",
+    "teacher_run_folder",
+    "train_teacher",
+]
