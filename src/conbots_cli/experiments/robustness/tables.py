@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict
 from typing import Any
 
-import numpy as np
-
-from conbots_cli.analysis.robustness_tables import ROW_FIELDS, Row, make_row, paper_reference, summarize
+from conbots_cli.analysis.robustness_tables import ROW_FIELDS, Row, make_row, mean_or_nan, paper_reference, summarize
 from conbots_cli.runtime.jsonsafe import json_float, json_ready
 from conbots_cli.experiments.robustness.config import Cell
 from conbots_cli.experiments.robustness.config import FORMAT_VERSION, TABLES_FORMAT, RobustnessConfig
@@ -19,22 +17,10 @@ from conbots_cli.experiments.robustness.config import FORMAT_VERSION, TABLES_FOR
 # Tables
 
 
-def _finite(values: Iterable[float]) -> list[float]:
-    return [value for value in values if math.isfinite(value)]
-
-
-def _mean(values: Sequence[float]) -> float:
-    return float(np.mean(values)) if len(values) else math.nan
-
-
-def _sd(values: Sequence[float], ddof: int) -> float:
-    return float(np.std(values, ddof=ddof)) if len(values) > ddof else math.nan
-
-
 def cell_score(data: Mapping[str, Any], task: str, unit: int) -> tuple[float, float]:
     """A cell's score at ``unit`` on ``task``: mean similarity and mean distance over its episodes."""
     entry = data["scores"][task][str(unit)]
-    return _mean(entry["similarity"]), _mean(entry["distance"])
+    return mean_or_nan(entry["similarity"]), mean_or_nan(entry["distance"])
 
 
 def build_rows(config: RobustnessConfig, results: Mapping[Cell, Mapping[str, Any]]) -> list[Row]:
