@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+import json
+from collections.abc import Sequence
+from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BeforeValidator, Field, field_validator
+from pydantic import AfterValidator, BeforeValidator, Field, field_validator, model_serializer, model_validator
 
 from conbots_cli.board import physics
+from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.config import StrictModel
 
 NoiseName = Literal["normal", "uniform", "uniform-redraw", "none"]
@@ -72,8 +75,41 @@ class NoiseConfig(StrictModel):
         return physics.DEFAULT_NOISE_LEVEL[self.kind] if self.level is None else float(self.level)
 
 
+OFFSET_TASK = "fc"
+"""The task whose option ``offset`` the :attr:`EnvConfig.offset` field is a shorthand for (the
+default task; ``offset = "random"`` is ``[task_options.fc] offset = "random"``)."""
+
+TaskOptions = dict[str, dict[str, Any]]
+"""Options per task name: ``{"wesl": {"placement": "centre"}}``; each task's table reaches its
+``episodes(purpose, count, seed, options)`` hook as it is (the task validates it)."""
+
+
+def parse_task_options(pairs: Sequence[str], flag: str = "--task-option") -> TaskOptions:
+    """``TASK.KEY=VALUE`` strings (``wesl.placement=centre``) → :data:`TaskOptions`; values are read
+    as JSON where they parse (numbers, true, lists) and kept as text otherwise. A malformed pair is
+    a one-line :class:`ConbotsError` naming it."""
+    options: TaskOptions = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        task, dot, name = key.strip().partition(".")
+        if not sep or not dot or not task.strip() or not name.strip():
+            raise ConbotsError(f"{flag} {pair!r}: expected TASK.KEY=VALUE, e.g. {flag} wesl.placement=centre")
+        try:
+            parsed: Any = json.loads(value)
+        except json.JSONDecodeError:
+            parsed = value
+        options.setdefault(task.strip().lower(), {})[name.strip()] = parsed
+    return options
+
+
 class EnvConfig(StrictModel):
-    """Everything that defines one board setting for a learner or a teacher."""
+    """Everything that defines one board setting for a learner or a teacher.
+
+    ``task_options`` (:data:`TaskOptions`) are passed to the task's episodes hook
+    (:meth:`options_for`); ``offset`` is the shorthand of the fc task's option ``offset`` and is
+    where that option is kept (so configs written before ``task_options`` existed keep their
+    digest). An empty ``task_options`` is left out of the config's data for the same reason.
+    """
 
     task: str = "fc"
     coupling: CouplingConfig = Field(default_factory=CouplingConfig)
@@ -81,3 +117,35 @@ class EnvConfig(StrictModel):
     noise: NoiseConfig = Field(default_factory=NoiseConfig)
     step_scale: float = Field(1.0, gt=0, description="learner's mitigation factor c")
     offset: Offset = Field("constant", description="FC offset: constant (α = 3), random, or a number")
+    task_options: TaskOptions = Field(
+        default_factory=dict, description="options per task, e.g. [task_options.wesl] placement = 'centre'"
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _offset_shorthand(cls, data: Any) -> Any:
+        """``task_options.fc.offset`` is stored as ``offset`` (refused when both disagree)."""
+        if not isinstance(data, dict) or not isinstance(data.get("task_options"), dict):
+            return data
+        options = {str(task).strip().lower(): table for task, table in data["task_options"].items()}
+        table = options.get(OFFSET_TASK)
+        if isinstance(table, dict) and "offset" in table:
+            if "offset" in data and str(data["offset"]) != str(table["offset"]):
+                raise ValueError(f"offset {data['offset']!r} and task_options.{OFFSET_TASK}.offset {table['offset']!r} disagree")
+            rest = {key: value for key, value in table.items() if key != "offset"}
+            options = {**options, OFFSET_TASK: rest} if rest else {k: v for k, v in options.items() if k != OFFSET_TASK}
+            data = {**data, "offset": table["offset"]}
+        return {**data, "task_options": options}
+
+    @model_serializer(mode="wrap")
+    def _without_empty_options(self, handler: Any) -> dict[str, Any]:
+        data = handler(self)
+        if isinstance(data, dict) and not data.get("task_options", True):
+            data.pop("task_options")
+        return data
+
+    def options_for(self, task: str) -> dict[str, Any]:
+        """The options dict the task ``task``'s episodes hook receives: its table of
+        ``task_options``, with ``offset`` for the fc task."""
+        options = {"offset": self.offset} if task == OFFSET_TASK else {}
+        return {**options, **self.task_options.get(task, {})}

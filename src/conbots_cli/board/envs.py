@@ -84,6 +84,11 @@ def check_target(target: ArrayLike) -> FloatArray:
     return array
 
 
+def episode_options(offset: str | float, task_options: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The options of a task's episodes hook: ``task_options`` when given, else the FC offset alone."""
+    return dict(task_options) if task_options is not None else {"offset": offset}
+
+
 def draw_episode(
     rng: np.random.Generator,
     task: Task | str,
@@ -91,12 +96,14 @@ def draw_episode(
     noise: str,
     level: float | None,
     target: ArrayLike | None = None,
+    task_options: Mapping[str, Any] | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Draw one episode and its noise in the environments' reset order (module docstring, 2a–b).
 
     Returns ``(episode, offsets)``, both ``(T, 2)`` float64 in board units: the target rows and the
     visual noise Ψ̃ − Ψ added to each row's view. With ``target`` given, no episode seed is drawn.
     ``level`` ``None`` means the noise kind's default (:data:`physics.DEFAULT_NOISE_LEVEL`).
+    ``task_options``: the task's options (``EnvConfig.options_for``); without it ``{"offset": offset}``.
     """
     if target is not None:
         episode = check_target(target)
@@ -104,7 +111,7 @@ def draw_episode(
         resolved = get_task(task) if isinstance(task, str) else task
         episode_seed = int(rng.integers(EPISODE_SEED_BOUND))
         episode = np.asarray(
-            resolved.episodes("train", 1, episode_seed, {"offset": offset})[0], dtype=np.float64
+            resolved.episodes("train", 1, episode_seed, episode_options(offset, task_options))[0], dtype=np.float64
         )
     offsets = physics.noise_offsets(noise, level, rng, episode.shape[0])
     return episode, offsets
@@ -150,6 +157,7 @@ class _PairEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         noise_level: float | None = None,
         step_scale: float = 1.0,
         offset: str | float = "constant",
+        task_options: Mapping[str, Any] | None = None,
         max_steps: int | None = None,
         render_mode: str | None = None,
     ) -> None:
@@ -163,6 +171,7 @@ class _PairEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.noise = noise
         self.step_scale = float(step_scale)
         self.offset = offset
+        self.task_options = None if task_options is None else dict(task_options)
         self.max_steps = None if max_steps is None else int(max_steps)
         self.task = get_task(task)
         self.render_mode = None
@@ -196,7 +205,7 @@ class _PairEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         super().reset(seed=seed)
         target = None if options is None else options.get("target")
         self.episode, self.offsets = draw_episode(
-            self.np_random, self.task, self.offset, self.noise, self.noise_level, target
+            self.np_random, self.task, self.offset, self.noise, self.noise_level, target, self.task_options
         )
         self._state = physics.reset_pairs(self.episode[0:1], self.offsets[0:1])
         self._done = False
@@ -262,7 +271,7 @@ class LearnerEnv(_PairEnv):
     default LH) or ``stiffness`` (teacher, learner), ``connected`` (default True), ``noise``
     (normal, uniform, uniform-redraw, none; default normal), ``noise_level`` (default per kind),
     ``step_scale`` (the learner's mitigation factor c, default 1), ``offset`` (task option, default
-    ``"constant"``), ``max_steps`` (optional cap on the episode length) and ``teacher``: a
+    ``"constant"``), ``task_options`` (the task's whole options dict, overriding ``offset``), ``max_steps`` (optional cap on the episode length) and ``teacher``: a
     :class:`~conbots_cli.board.teacher_interface.BatchTeacher` or any callable mapping the teacher's
     observation ``(6,)`` to 2 numbers (resolve a spec string with
     :func:`conbots_cli.teachers.resolve_teacher` first); default the oracle. The teacher always

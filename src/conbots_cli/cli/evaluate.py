@@ -15,7 +15,10 @@ from rich.table import Table
 
 from conbots_cli.evaluation.run_evaluation import EvaluateSummary, evaluate_run
 from conbots_cli.runtime.executors import Event
+from conbots_cli.board.config import parse_task_options
+from conbots_cli.cli.options import task_option_flag
 from conbots_cli.cli.train_learner import make_progress
+from conbots_cli.runtime.runs import RunLayout, require_manifest
 
 console = Console(highlight=False, soft_wrap=True)
 
@@ -55,14 +58,13 @@ def register(app: typer.Typer) -> None:
         eval_noise_level: float | None = typer.Option(None, "--eval-noise-level", help="Level of that noise (default: the kind's)."),
         eval_seed: int = typer.Option(0, "--eval-seed", min=0, help="Seed of the evaluation episodes and their noise."),
         teacher: str | None = typer.Option(None, "--teacher", help="The run's teacher file, if it moved (checksum must match)."),
+        task_option: list[str] = task_option_flag(),
         workers: int = typer.Option(1, "--workers", min=1, help="Worker processes (results do not depend on it)."),
         force: bool = typer.Option(False, "--force", help="Redo these tasks' evaluations from scratch."),
     ) -> None:
         """Score every snapshot of RUN on each task's evaluation episodes; write RUN/scores.parquet and .csv."""
         tasks = list(task)
         if not tasks:
-            from conbots_cli.runtime.runs import RunLayout, require_manifest
-
             manifest = require_manifest(RunLayout(run))
             tasks = [manifest["config"]["env"]["task"]]
         progress = make_progress()
@@ -90,6 +92,7 @@ def register(app: typer.Typer) -> None:
                 teacher=teacher,
                 on_event=on_event,
                 on_plan=on_plan,
+                task_options=parse_task_options(task_option),
             )
         finally:
             progress.stop()

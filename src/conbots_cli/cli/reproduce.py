@@ -18,6 +18,8 @@ from rich.console import Console
 from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
+from conbots_cli.cli.options import task_option_flag, task_option_overrides
+
 console = Console(highlight=False)
 STAGE_COUNT = 6  # len(conbots_cli.experiments.reproduce.STAGES); that module imports torch, so it loads lazily
 
@@ -73,13 +75,14 @@ def register(app: typer.Typer) -> None:
             min(2, os.cpu_count() or 1), "--workers", min=1, help="Worker processes for the learners (results do not depend on it)."
         ),
         force: bool = typer.Option(False, "--force", help="Redo every stage from scratch."),
+        task_option: list[str] = task_option_flag(),
     ) -> None:
         """Recordings -> expert data -> GAIL teacher -> learners (connected / alone) -> evaluation on FC and WESL -> report."""
         from conbots_cli.experiments.reproduce import load_config, run_pipeline
 
         if preset is None and config is None:
             preset = "quick"
-        pipeline = load_config(preset, config, recordings=recordings, archive=archive)
+        pipeline = load_config(preset, config, recordings=recordings, archive=archive, overrides=task_option_overrides(task_option))
         console.print(f"[bold]conbots reproduce[/] {escape(pipeline.name)} → {escape(str(out))} ({workers} workers)")
         start = time.perf_counter()
         progress = Progress(

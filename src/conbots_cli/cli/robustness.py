@@ -18,6 +18,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
+from conbots_cli.cli.options import task_option_flag, task_option_overrides
 from conbots_cli.runtime.config import build_config
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.executors import EXECUTORS, make_executor
@@ -90,6 +91,7 @@ def register(app: typer.Typer) -> None:
         address: str | None = typer.Option(None, "--address", help="ray: auto, HOST:PORT or ray://HOST:10001 (default: a private local instance)."),
         max_retries: int = typer.Option(3, "--max-retries", help="Reruns of a cell whose worker died (not of a cell that raised an error)."),
         force: bool = typer.Option(False, "--force", help="Start over: remove the folder's cells and tables first."),
+        task_option: list[str] = task_option_flag(),
     ) -> None:
         """Train and evaluate learners over noise level × type × condition; write robustness.{json,csv,md,png}."""
         grid = build_config(
@@ -110,6 +112,7 @@ def register(app: typer.Typer) -> None:
                 "episodes": parse_episodes(episodes),
                 "seed": seed,
                 "eval_seed": eval_seed,
+                **task_option_overrides(task_option),
             },
         )
         progress = Progress(
@@ -138,5 +141,6 @@ def register(app: typer.Typer) -> None:
         )
         console.print(
             f"{summary.out}: {summary.cells_total} cells ({summary.cells_skipped} already there{timing}); wrote "
-            + ", ".join(str(path) for path in summary.outputs)
+            + ", ".join(str(path) for path in summary.outputs),
+            soft_wrap=True,  # one line however long the paths: no wrap inside the counts
         )

@@ -15,6 +15,7 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
+from conbots_cli.cli.options import task_option_flag, task_option_overrides
 from conbots_cli.runtime.config import build_config
 from conbots_cli.learners.chains import ChainWork
 from conbots_cli.learners.config import LearnerRunConfig
@@ -91,7 +92,8 @@ def register(app: typer.Typer) -> None:
         noise: str | None = typer.Option(None, "--noise", help="Learner's visual noise: normal, uniform, uniform-redraw, none."),
         noise_level: float | None = typer.Option(None, "--noise-level", help="normal: standard deviation (16); uniform: radius (4)."),
         step_scale: float | None = typer.Option(None, "--step-scale", help="Learner's step scale c (default 1)."),
-        offset: str | None = typer.Option(None, "--offset", help="FC offset: constant, random or a number."),
+        offset: str | None = typer.Option(None, "--offset", help="FC offset: constant, random or a number (= --task-option fc.offset=…)."),
+        task_option: list[str] = task_option_flag(),
         seed: int | None = typer.Option(None, "--seed", help="Run seed (default 0); every other seed is derived from it."),
         workers: int = typer.Option(1, "--workers", min=1, help="Worker processes (results do not depend on it)."),
         force: bool = typer.Option(False, "--force", help="Start over: remove the run's snapshots and scores first."),
@@ -112,6 +114,7 @@ def register(app: typer.Typer) -> None:
                 "env.step_scale": step_scale,
                 "env.offset": offset,
                 "seed": seed,
+                **task_option_overrides(task_option, "env."),
             },
         )
         progress = make_progress()

@@ -11,7 +11,10 @@ pipeline decides itself, so no field is restated here:
   may be written flat (``noise``, ``step_scale``, ``offset``, ``task``, ``task_options``, as the
   preset files do) and whose teacher and modality come from the pipeline
   (:meth:`LearnersStageConfig.run_config`);
-* ``[evaluation]`` and ``[report]`` hold the options of ``conbots evaluate`` and ``conbots report``.
+* ``[evaluation]`` and ``[report]`` hold the options of ``conbots evaluate`` and ``conbots report``;
+* ``[task_options.<task>]`` (top level, or ``--task-option TASK.KEY=VALUE``) reaches the task's
+  episodes hook: the training task's table joins the learners' board, every task's table the
+  evaluation.
 
 Presets are TOML files only: ``conbots_cli/experiments/presets/<name>.toml``, package data, so
 ``--preset`` works from a wheel as well as from a checkout; ``examples/quick.toml`` and
@@ -21,17 +24,18 @@ docs say).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from conbots_cli.board.config import Modality
+from conbots_cli.board.config import Modality, TaskOptions
 from conbots_cli.errors import ConbotsError
 from conbots_cli.learners.training import LearnerRunConfig
 from conbots_cli.runtime.config import StrictModel, build_config
-from conbots_cli.teachers.gail import TeacherEnvConfig, TeacherTrainingConfig
+from conbots_cli.teachers.training_config import TeacherEnvConfig, TeacherTrainingConfig
 
 PRESETS_PACKAGE = "conbots_cli.experiments.presets"
 ORACLE = "oracle"
@@ -169,6 +173,24 @@ class ReproduceConfig(StrictModel):
     learners: LearnersStageConfig = Field(default_factory=LearnersStageConfig)
     evaluation: EvaluationStageConfig = Field(default_factory=EvaluationStageConfig)
     report: ReportStageConfig = Field(default_factory=ReportStageConfig)
+    task_options: TaskOptions = Field(
+        default_factory=dict, description="options per task ([task_options.wesl] placement = 'centre'): training and evaluation episodes"
+    )
+
+    @field_validator("task_options")
+    @classmethod
+    def _lower_task_names(cls, value: TaskOptions) -> TaskOptions:
+        return {name.strip().lower(): dict(table) for name, table in value.items()}
+
+    def learner_run_config(self, teacher_spec: str, modality: str) -> LearnerRunConfig:
+        """The learners stage's run config; the top-level options of its training task join its board."""
+        run = self.learners.run_config(teacher_spec, modality)
+        table = self.task_options.get(run.env.task)
+        if not table:
+            return run
+        data = run.to_data()
+        data["env"]["task_options"] = {**data["env"].get("task_options", {}), run.env.task: {**run.env.task_options.get(run.env.task, {}), **table}}
+        return LearnerRunConfig.model_validate(data)
 
 
 # --------------------------------------------------------------------------------------------
@@ -200,20 +222,22 @@ def load_config(
     *,
     recordings: str | Path | None = None,
     archive: str | Path | None = None,
+    overrides: Mapping[str, Any] | None = None,
 ) -> ReproduceConfig:
     """The pipeline config: a preset (default ``quick``) or a file (not both), with
-    ``--recordings`` / ``--archive`` overriding the recordings source."""
+    ``--recordings`` / ``--archive`` overriding the recordings source and ``overrides`` (dotted
+    names, e.g. ``task_options.wesl.placement``) any other field."""
     if preset is not None and path is not None:
         raise ConbotsError("give --preset or --config, not both")
     if recordings is not None and archive is not None:
         raise ConbotsError("give --recordings or --archive, not both")
-    overrides: dict[str, Any] = {}
+    chosen: dict[str, Any] = dict(overrides or {})
     if recordings is not None:
-        overrides = {"recordings.source": "file", "recordings.path": str(recordings)}
+        chosen.update({"recordings.source": "file", "recordings.path": str(recordings)})
     if archive is not None:
-        overrides = {"recordings.source": "archive", "recordings.path": str(archive)}
+        chosen.update({"recordings.source": "archive", "recordings.path": str(archive)})
     source = Path(path) if path is not None else preset_path(preset or "quick")
-    return build_config(ReproduceConfig, source, **overrides)
+    return build_config(ReproduceConfig, source, **chosen)
 
 
 __all__ = [

@@ -15,7 +15,7 @@ import torch
 from conbots_cli import __version__
 from conbots_cli.data.expert import load_expert_dataset
 from conbots_cli.data.recordings import dataset_file_name, import_recording
-from conbots_cli.data.sax import import_archive
+from conbots_cli.teachers.archive_import import import_archive
 from conbots_cli.data.simulate import write_simulated_recording
 from conbots_cli.errors import ConbotsError
 from conbots_cli.evaluation.evaluate import evaluate_run
@@ -27,7 +27,7 @@ from conbots_cli.runtime import runs
 from conbots_cli.runtime.io import sha256_file, write_json_atomic
 from conbots_cli.runtime.run_folder import digest
 from conbots_cli.teachers import load_teacher, teacher_checksum
-from conbots_cli.teachers.gail import train_teacher
+from conbots_cli.teachers.training import train_teacher
 from conbots_cli.teachers.quality import teacher_summary, tracking_quality
 
 CARD_FILE = "teacher-card.json"
@@ -164,7 +164,7 @@ def teacher(p: Pipeline, expert_data: Mapping[str, Any]) -> dict[str, Any]:
 # 4 --------------------------------------------------------------------------------------------
 def learners(p: Pipeline, teacher_data: Mapping[str, Any], modality: str) -> str:
     """The learners in both conditions. Returns the stage key (an input of the evaluation)."""
-    config = p.config.learners.run_config(teacher_data["spec"], modality)
+    config = p.config.learner_run_config(teacher_data["spec"], modality)
     stage = Stage(p, "learners", f"{config.algo.upper()} learners, connected and alone")
     data = config.to_data()
     identity = runs.identity(data)
@@ -203,6 +203,8 @@ def evaluate(p: Pipeline, learners_key: str) -> str:
     ec = p.config.evaluation
     stage = Stage(p, "evaluate", f"evaluation on {', '.join(t.upper() for t in ec.tasks)}")
     cfg = ec.model_dump(mode="json")
+    if p.config.task_options:  # left out when empty: folders made before the field keep their keys
+        cfg["task_options"] = p.config.task_options
     key = digest([cfg, learners_key])
     run_dir = p.out / "run"
     stamp = p.finished("evaluate", key)
@@ -222,7 +224,7 @@ def evaluate(p: Pipeline, learners_key: str) -> str:
             p.ui.advance(event.value, f"learner {event.learner} {event.condition} {event.text}")
 
     summary = evaluate_run(run_dir, list(ec.tasks), episodes=ec.episodes, seed=ec.seed, workers=p.workers,
-                           force=force, on_event=on_event, on_plan=on_plan)
+                           force=force, on_event=on_event, on_plan=on_plan, task_options=p.config.task_options)
     scores = p.file_entry(run_dir / "scores.parquet")
     p.stamp("evaluate", key, cfg, {"learners_key": learners_key}, complete=True,
             outputs={"scores": scores}, seconds=stage.seconds)

@@ -83,6 +83,7 @@ def evaluation_settings(config: RobustnessConfig, task: Task, cell: Cell) -> Any
         episodes=config.episodes.get(task.name, task.info.evaluation_size),
         noise=NoiseConfig(kind=cell.noise_type, level=float(cell.level)),  # type: ignore[arg-type]
         seed=config.eval_seed,
+        options=dict(config.task_options.get(task.name, {})),
     )
 
 

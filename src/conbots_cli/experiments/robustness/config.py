@@ -12,7 +12,7 @@ import numpy as np
 
 from pydantic import Field, field_validator, model_validator
 
-from conbots_cli.board.config import CONDITIONS, ConditionName, CouplingConfig, Offset
+from conbots_cli.board.config import CONDITIONS, ConditionName, CouplingConfig, Offset, TaskOptions
 from conbots_cli.runtime.config import StrictModel
 from conbots_cli.tasks import get_task
 from conbots_cli.learners.training import A2CConfig, LearnerRunConfig
@@ -112,6 +112,14 @@ class RobustnessConfig(StrictModel):
     offset: Offset = "constant"
     paired_seeds: bool = True
     a2c: A2CConfig = Field(default_factory=A2CConfig)
+    task_options: TaskOptions = Field(
+        default_factory=dict, description="options per task ([task_options.wesl] placement = 'centre'): training and evaluation episodes"
+    )
+
+    @field_validator("task_options")
+    @classmethod
+    def _lower_task_names(cls, value: TaskOptions) -> TaskOptions:
+        return {name.strip().lower(): dict(table) for name, table in value.items()}
 
     @model_validator(mode="before")
     @classmethod
@@ -207,8 +215,9 @@ class RobustnessConfig(StrictModel):
     # ----------------------------------------------------------------------------------------
 
     def to_data(self) -> dict[str, Any]:
-        """The config as plain JSON data (for the manifest and the cell jobs)."""
-        return self.model_dump(mode="json")
+        """The config as plain JSON data (for the manifest and the cell jobs); without
+        ``task_options`` when there are none, so grids made before the field keep their digest."""
+        return self.model_dump(mode="json", exclude={"task_options"} if not self.task_options else None)
 
     def resolved(self) -> RobustnessConfig:
         """A copy with every task's evaluation size explicit in ``episodes`` (so that a config that
@@ -237,6 +246,7 @@ class RobustnessConfig(StrictModel):
                     "noise": {"kind": cell.noise_type, "level": cell.level},
                     "step_scale": self.step_scale,
                     "offset": self.offset,
+                    "task_options": {self.train_task: self.task_options[self.train_task]} if self.task_options.get(self.train_task) else {},
                 },
                 "teacher": self.teacher,
                 "learners": cell.learner + 1,
