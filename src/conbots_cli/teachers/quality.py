@@ -2,8 +2,9 @@
 
 Two questions, both with the heuristic learner attached and coupled as in teacher training:
 
-* **Tracking** — does the teacher follow the cursor? Its own path on ``n`` fixed FC evaluation
-  episodes is scored against the target with the FC rule (:func:`scoring.score_absolute`: discrete
+* **Tracking** — does the teacher follow the cursor? Its own path on ``n`` fixed evaluation
+  episodes of its training config's task (FC unless the config names another) is scored against
+  the target with the task's rule (FC: :func:`conbots_cli.tasks.score_absolute`, the discrete
   Fréchet distance mapped to a similarity in [0, 1]); the mean teacher–target distance (board
   units, over all steps) is reported beside it.
 * **Indistinguishability** — does it move like the human teachers? The expert trajectories are split
@@ -38,7 +39,6 @@ from scipy.stats import mannwhitneyu
 
 from conbots_cli.board import physics
 from conbots_cli.board.observation import encode_observation
-from conbots_cli.tasks import scoring
 from conbots_cli.board.config import EnvConfig
 from conbots_cli.board.envs import draw_episode
 from conbots_cli.data.expert import ExpertDataset
@@ -152,7 +152,7 @@ def tracking_quality(
     """Tracking of ``teacher``'s own path (heuristic learner coupled) on ``episodes`` fixed
     evaluation episodes of ``task`` (default: the task of ``env``, the teacher's training config,
     else FC), seed ``seed``; episode ``i`` uses noise seed ``seed + i``. Paths are scored by the
-    task's own rule (FC: :func:`scoring.score_absolute`).
+    task's own rule (FC: :func:`conbots_cli.tasks.score_absolute`).
 
     Returns ``tracking_similarity`` (mean similarity in [0, 1]), ``tracking_frechet`` (mean
     discrete Fréchet distance, board units) and ``teacher_target_distance`` (mean ‖Υ − Ψ‖ over all

@@ -21,8 +21,8 @@ from conbots_cli.runtime.run_folder import FolderMessages, RunFolder, difference
 from conbots_cli.runtime.versions import package_versions
 from conbots_cli.teachers.files import load_teacher, save_teacher
 from conbots_cli.teachers.policies import MlpTeacher
-from conbots_cli.teachers.registry import get_teacher_algorithm
-from conbots_cli.teachers.training_config import TeacherTrainingConfig
+from conbots_cli.teachers.registry import IterativeTrainer, get_teacher_algorithm
+from conbots_cli.teachers.training_config import DEFAULT_ALGORITHM, TeacherTrainingConfig
 from conbots_cli.teachers.training_state import STATE_CARD, load_training_state, save_training_state
 
 METRICS_FILE = "metrics.jsonl"
@@ -139,53 +139,14 @@ def train_teacher(
     ``on_rollout(steps)`` report progress; ``threads``: torch threads (:func:`torch_threads`).
     """
     out = Path(out)
-    stiffness = config.env.coupling.resolve()
-    manifest = {
-        "format": TEACHER_RUN_FORMAT,
-        "kind": TEACHER_RUN_FORMAT,
-        "config": _config_for_manifest(config),
-        "data_checksum": data_checksum,
-        "data_source": data_source,
-        "modality": config.env.coupling.modality if config.env.coupling.stiffness is None else None,
-        "stiffness": [stiffness.teacher, stiffness.learner],
-        "iterations": config.iterations,
-        "snapshot_iterations": config.snapshot_iterations(),
-        "seed": config.seed,
-        "versions": package_versions(),
-    }
+    manifest = _manifest(config, data_checksum, data_source)
     found = prepare_output(out, manifest, resume, force)
-
     trainer = get_teacher_algorithm(config.algorithm).make_trainer(config, expert, metric_fn, threads)
     schedule = config.snapshot_iterations()
-    done = _completed_snapshots(out, len(schedule)) if found else []
-    resumed_from = None
-    pretrain_stats: dict[str, float] = {}
-    if done:
-        tensors, meta = load_training_state(snapshot_dir(out, done[-1]))
-        trainer.load_state(tensors, meta)
-        resumed_from = trainer.iteration
-    else:
-        pretrain_stats = trainer.pretrain()
+    resumed_from, pretrain_stats = _start(trainer, out, len(schedule), bool(found))
     metrics_path = out / METRICS_FILE
     metrics = _read_metrics(metrics_path, trainer.iteration)
     write_text_atomic(metrics_path, "".join(json.dumps(entry) + "\n" for entry in metrics))
-
-    def card(index: int, iteration_metrics: dict[str, Any]) -> dict[str, Any]:
-        return {
-            "modality": manifest["modality"],
-            "stiffness": manifest["stiffness"],
-            "source": "gail",
-            "data_checksum": data_checksum,
-            "data_source": data_source,
-            "hyperparameters": manifest["config"],
-            "metrics": iteration_metrics,
-            "snapshot": {
-                "index": index,
-                "of": len(schedule),
-                "iteration": trainer.iteration,
-                "timesteps": int(trainer.timesteps),
-            },
-        }
 
     with open(metrics_path, "a", encoding="utf-8") as stream:
         while trainer.iteration < config.iterations:
@@ -198,25 +159,71 @@ def train_teacher(
             if trainer.iteration in schedule:
                 index = schedule.index(trainer.iteration) + 1
                 directory = snapshot_dir(out, index)
-                save_teacher(trainer.teacher(), directory, card(index, iteration_metrics))
+                card = _snapshot_card(manifest, trainer, index, len(schedule), iteration_metrics)
+                save_teacher(trainer.teacher(), directory, card)
                 save_training_state(trainer, directory)
             if on_iteration is not None:
                 on_iteration(iteration_metrics)
 
-    last = snapshot_dir(out, len(schedule))
-    final = out / FINAL_DIR
-
-
-    last_teacher = load_teacher(last)
-    final_card = dict(last_teacher.card)
-    final_card["final"] = True
-    save_teacher(last_teacher, final, final_card)
     return TrainingResult(
-        teacher_dir=final,
+        teacher_dir=_write_final(out, len(schedule)),
         snapshot_dirs=[snapshot_dir(out, index) for index in range(1, len(schedule) + 1)],
         metrics=metrics,
         resumed_from=resumed_from,
     )
+
+
+def _manifest(config: TeacherTrainingConfig, data_checksum: str, data_source: str | None) -> dict[str, Any]:
+    """The run's manifest: config, data checksum, coupling, schedule, seed, package versions."""
+    stiffness = config.env.coupling.resolve()
+    return {
+        "format": TEACHER_RUN_FORMAT,
+        "kind": TEACHER_RUN_FORMAT,
+        "config": _config_for_manifest(config),
+        "data_checksum": data_checksum,
+        "data_source": data_source,
+        "modality": config.env.coupling.modality if config.env.coupling.stiffness is None else None,
+        "stiffness": [stiffness.teacher, stiffness.learner],
+        "iterations": config.iterations,
+        "snapshot_iterations": config.snapshot_iterations(),
+        "seed": config.seed,
+        "versions": package_versions(),
+    }
+
+
+def _start(trainer: IterativeTrainer, out: Path, snapshots: int, found: bool) -> tuple[int | None, dict[str, float]]:
+    """Resume from the last complete snapshot when a run was found (``(iteration resumed from,
+    {})``), else run the algorithm's pre-training (``(None, its metrics)``)."""
+    done = _completed_snapshots(out, snapshots) if found else []
+    if done:
+        tensors, meta = load_training_state(snapshot_dir(out, done[-1]))
+        trainer.load_state(tensors, meta)
+        return trainer.iteration, {}
+    return None, trainer.pretrain()
+
+
+def _snapshot_card(
+    manifest: dict[str, Any], trainer: IterativeTrainer, index: int, of: int, metrics: dict[str, Any]
+) -> dict[str, Any]:
+    """The teacher card of snapshot ``index`` of ``of``."""
+    return {
+        "modality": manifest["modality"],
+        "stiffness": manifest["stiffness"],
+        "source": manifest["config"].get("algorithm", DEFAULT_ALGORITHM),
+        "data_checksum": manifest["data_checksum"],
+        "data_source": manifest["data_source"],
+        "hyperparameters": manifest["config"],
+        "metrics": metrics,
+        "snapshot": {"index": index, "of": of, "iteration": trainer.iteration, "timesteps": int(trainer.timesteps)},
+    }
+
+
+def _write_final(out: Path, snapshots: int) -> Path:
+    """Copy the last snapshot's teacher to ``out/teacher/`` (its card marked ``final``)."""
+    last_teacher = load_teacher(snapshot_dir(out, snapshots))
+    final_card = dict(last_teacher.card)
+    final_card["final"] = True
+    return save_teacher(last_teacher, out / FINAL_DIR, final_card)
 
 
 def iter_metrics(path: str | Path) -> Iterator[dict[str, Any]]:
