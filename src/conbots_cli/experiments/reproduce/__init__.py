@@ -7,7 +7,8 @@ inside ``OUT``::
                   or the user's file (--recordings), used in place
     2 expert      record-import: expert dataset per modality        OUT/expert/ (manifest.json, expert_<M>.npz)
                   or a published archive's demonstrations (--archive, conbots_cli.data.sax)
-    3 teacher     GAIL (conbots_cli.teachers.gail.train_teacher) + its card  OUT/teacher/ (teacher/, snapshots/, teacher-card.json)
+    3 teacher     a teacher algorithm, GAIL by default (conbots_cli.teachers.training.train_teacher) + its card
+                                                                    OUT/teacher/ (teacher/, snapshots/, teacher-card.json)
     4 learners    learners connected / alone (conbots_cli.learners.training) OUT/run/ (manifest.json, learners/)
     5 evaluate    every snapshot on each task (conbots_cli.evaluation.evaluate) OUT/run/scores.parquet, paths/
     6 report      H1–H4, tables, figures (conbots_cli.reporting.report)       OUT/report/

@@ -3,7 +3,7 @@
 Each stage's section *is* (a subclass of) the config of the stage function it runs, minus what the
 pipeline decides itself, so no field is restated here:
 
-* ``[teacher]`` is a :class:`~conbots_cli.teachers.gail.TeacherTrainingConfig` (``timesteps``,
+* ``[teacher]`` is a :class:`~conbots_cli.teachers.training_config.TeacherTrainingConfig` (``timesteps``,
   ``snapshots``, ``seed``, ``eval_episodes``, ``[teacher.gail]``) plus the pipeline's ``kind`` and
   teacher-card settings; its board (``env``) is the pipeline's modality
   (:meth:`TeacherStageConfig.training_config`);
@@ -35,6 +35,7 @@ from conbots_cli.board.config import Modality, TaskOptions
 from conbots_cli.errors import ConbotsError
 from conbots_cli.learners.training import LearnerRunConfig
 from conbots_cli.runtime.config import StrictModel, build_config
+from conbots_cli.teachers.registry import teacher_algorithms
 from conbots_cli.teachers.training_config import TeacherEnvConfig, TeacherTrainingConfig
 
 PRESETS_PACKAGE = "conbots_cli.experiments.presets"
@@ -43,17 +44,9 @@ ORACLE = "oracle"
 
 
 def teacher_kinds() -> tuple[str, ...]:
-    """The teacher kinds ``[teacher] kind`` accepts: the teacher-algorithm registry's, plus ``oracle``."""
-    return (*trainable_teacher_kinds(), ORACLE)
-
-
-def trainable_teacher_kinds() -> tuple[str, ...]:
-    """The names of the teacher-algorithm registry (``gail`` until the registry lands)."""
-    try:  # the registry of engineer T's part; until it exists, GAIL is the one algorithm
-        from conbots_cli.teachers import registry  # type: ignore[attr-defined]
-    except ImportError:
-        return ("gail",)
-    return tuple(registry.teacher_algorithms())
+    """The teacher kinds ``[teacher] kind`` accepts: the teacher-algorithm registry's names
+    (:func:`conbots_cli.teachers.registry.teacher_algorithms`), plus ``oracle``."""
+    return (*teacher_algorithms(), ORACLE)
 
 
 class RecordingsConfig(StrictModel):
@@ -77,7 +70,8 @@ class RecordingsConfig(StrictModel):
 class TeacherStageConfig(TeacherTrainingConfig):
     """The virtual teacher: a teacher algorithm on the expert data (``oracle``: the ideal tracker).
 
-    The training fields are :class:`TeacherTrainingConfig`'s; the board is the pipeline's.
+    The training fields are :class:`TeacherTrainingConfig`'s; the board is the pipeline's and
+    the algorithm is ``kind`` (so ``algorithm`` is not written here).
     """
 
     kind: str = Field("gail", description="a teacher algorithm (the registry's names) or oracle")
@@ -99,16 +93,19 @@ class TeacherStageConfig(TeacherTrainingConfig):
     def _no_board(cls, data: Any) -> Any:
         if isinstance(data, dict) and "env" in data:
             raise ValueError("teacher.env: the pipeline sets the teacher's board (its modality is the top-level modality)")
+        if isinstance(data, dict) and "algorithm" in data:
+            raise ValueError("teacher.algorithm: write teacher.kind (a teacher algorithm's name, or oracle)")
         return data
 
     def training_config(self, modality: str) -> TeacherTrainingConfig:
         """The :class:`TeacherTrainingConfig` of this stage for the expert data's ``modality``."""
-        fields = {name: getattr(self, name) for name in TeacherTrainingConfig.model_fields if name != "env"}
-        return TeacherTrainingConfig(**fields, env=TeacherEnvConfig.model_validate({"coupling": {"modality": modality}}))
+        fields = {name: getattr(self, name) for name in TeacherTrainingConfig.model_fields if name not in ("env", "algorithm")}
+        board = TeacherEnvConfig.model_validate({"coupling": {"modality": modality}})
+        return TeacherTrainingConfig(**fields, algorithm=self.kind, env=board)
 
     def stamp_data(self) -> dict[str, Any]:
         """The stage's part of the config, as its stamp key covers it (no board: that is the modality)."""
-        return self.model_dump(mode="json", exclude={"env"})
+        return self.model_dump(mode="json", exclude={"env", "algorithm"})
 
 
 BOARD_SHORTHANDS: tuple[str, ...] = ("task", "noise", "step_scale", "offset", "task_options")

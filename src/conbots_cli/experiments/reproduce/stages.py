@@ -107,7 +107,7 @@ def _train_teacher(p: Pipeline, expert_data: Mapping[str, Any], directory: Path,
     tc = p.config.teacher
     run = tc.training_config(expert_data["modality"])
     dataset = load_expert_dataset(expert_data["path"])
-    p.ui.progress(run.iterations, f"GAIL iterations ({run.gail.timesteps_per_iteration} steps each)")
+    p.ui.progress(run.iterations, f"{tc.kind.upper()} iterations ({run.algorithm_config().timesteps_per_iteration} steps each)")
 
     def on_iteration(metrics: dict[str, Any]) -> None:
         p.ui.advance(1, f"tracking {metrics.get('tracking_similarity', float('nan')):.3f}")
