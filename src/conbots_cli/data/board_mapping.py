@@ -193,6 +193,8 @@ def build_expert_datasets(
     units, ``decimals = 0``, and still steps removed). A trial left without transitions is
     skipped. The datasets' metadata lists, per trajectory, its session, trial, subjects, sample
     count, duration and transition count.
+
+    Kept in one piece (≈ 65 lines): resampling, mapping, filtering and grouping per modality share the loop's running state.
     """
     if steps < 1:
         raise ConbotsError(f"--steps {steps}: expected at least 1")

@@ -110,7 +110,10 @@ def import_recording(
     progress: Callable[[int, int], None] | None = None,
 ) -> ImportResult:
     """Validate, resample and map a CSV/Parquet recording; write one expert dataset per modality
-    and a manifest into ``out``."""
+    and a manifest into ``out``.
+
+    Kept in one piece (≈ 60 lines): most of it is the manifest's provenance, written out field by field.
+    """
     if not 0 <= decimals <= 6:
         raise ConbotsError(f"--decimals {decimals}: expected 0..6")
     if min_samples < 2:

@@ -134,6 +134,8 @@ def read_recording(path: str | Path, fmt: str | None = None) -> RecordingTable:
 
     Known columns are parsed as their types (pyarrow); a missing required column, a value that
     does not parse, or an empty file raise :class:`ConbotsError` naming the file and column.
+
+    Kept in one piece (≈ 60 lines): the CSV and Parquet branches each translate their reader's errors into one-line messages.
     """
     import pyarrow as pa
 

@@ -173,7 +173,10 @@ def _plan(pairs: int, trials_per_modality: int, seed: int, modalities: tuple[str
 def _simulate_batch(
     trials: list[_Trial], model: PairModel, seed: int, stiffness: physics.Stiffness
 ) -> dict[str, FloatArray]:
-    """Simulate trials of one modality at once; arrays ``(samples, n, 2)`` in board units."""
+    """Simulate trials of one modality at once; arrays ``(samples, n, 2)`` in board units.
+
+    Kept in one piece (≈ 60 lines): one vectorised time loop of the simulated pair.
+    """
     n = len(trials)
     steps = SAMPLES_PER_TRIAL - 1
     t_model, l_model = model.teacher, model.learner

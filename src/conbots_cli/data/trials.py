@@ -52,6 +52,8 @@ def split_trials(table: RecordingTable, min_samples: int = MIN_SAMPLES) -> list[
     and row: NaN or infinite numbers; empty strings; an unknown modality; a modality or subject
     that changes within a trial; the same subject in both roles; time not strictly increasing
     within a trial (in file order); fewer than ``min_samples`` samples in a trial.
+
+    Long (≈ 85 lines) on purpose: one validation after another, each with its own one-line message, in the order ``docs/recordings.md`` lists them.
     """
     path = table.path
     cols = table.columns

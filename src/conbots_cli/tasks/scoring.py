@@ -233,6 +233,8 @@ def procrustes_align(
 
     Returns:
         :class:`Alignment` with the aligned path ``(T, 2)``, s, θ (radians) and b ``(2,)``.
+
+    Kept in one piece (≈ 70 lines): the closed-form fit and its bounds are one derivation, easier to check together.
     """
     x = _as_curve(path, "path", dims=2)
     y = _as_curve(target, "target", dims=2)

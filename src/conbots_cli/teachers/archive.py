@@ -91,6 +91,8 @@ def load_archive_teacher(path: str | Path) -> MlpTeacher:
 
     Raises :class:`ConbotsError` naming the file for a missing file, a file that is not a zip, a
     missing or corrupt member, or arrays of the wrong shape.
+
+    Kept in one piece (≈ 70 lines): each step of reading the nested zip has its own one-line error naming the file.
     """
     path = Path(path)
     where = f"teacher archive {path}"

@@ -84,6 +84,8 @@ def rollout_teacher(
     ``seeds[i]`` seeds episode ``i`` exactly as ``TeacherEnv.reset(seed=seeds[i],
     options={"target": targets[i]})`` would; ``env`` gives the coupling, noise and step scale
     (default: teacher training's, :class:`~conbots_cli.teachers.training_config.TeacherEnvConfig`). Episodes of equal length are stepped as one batch.
+
+    Kept in one piece (≈ 60 lines): the batched step loop mirrors the environment's reset and step order line by line.
     """
     if env is None:
         env = TeacherEnvConfig()
