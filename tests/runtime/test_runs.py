@@ -1,4 +1,4 @@
-"""Run folders: config comparison, the work list after gaps, folder ownership, running jobs."""
+"""Run folders: config comparison, folder ownership, running jobs (the work list: tests/learners/test_chains.py)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 
 from conbots_cli.runtime import runs
 from conbots_cli.errors import ConbotsError
-from conbots_cli.runtime.runs import ChainWork, Event, RunLayout
+from conbots_cli.runtime.runs import Event, RunLayout
 
 
 def test_flatten_and_differences_ignore_scope_and_teacher_spec():
@@ -35,28 +35,6 @@ def fake_snapshot(layout: RunLayout, learner: int, condition: str, unit: int, di
         "config_digest": digest, "weights": {"file": weights.name, "sha256": hashlib.sha256(weights.read_bytes()).hexdigest()},
     }
     stem.with_name(stem.name + ".json").write_text(json.dumps(card))
-
-
-def test_work_list_resumes_after_the_longest_complete_prefix(tmp_path):
-    layout = RunLayout(tmp_path)
-    for unit in (0, 1, 2, 4):  # unit 3 is missing
-        fake_snapshot(layout, 0, "connected", unit)
-    for unit in range(0, 6):
-        fake_snapshot(layout, 0, "alone", unit)
-    fake_snapshot(layout, 1, "connected", 0, digest="another run")
-    fake_snapshot(layout, 1, "alone", 0)
-    (layout.snapshot_stem(1, "alone", 0).with_name("unit-00.safetensors")).write_bytes(b"damaged")
-    work = runs.chain_work(layout, 2, ("connected", "alone"), units=5, first_unit=0, digest="d")
-    assert work == [
-        ChainWork(0, "connected", 3, 5, 2),
-        ChainWork(0, "alone", 6, 5, 5),
-        ChainWork(1, "connected", 0, 5, None),
-        ChainWork(1, "alone", 0, 5, None),
-    ]
-    assert [w.done for w in work] == [False, True, False, False]
-    assert [w.pending_units for w in work] == [3, 0, 6, 6]
-    without_untrained = runs.chain_work(layout, 1, ("connected",), units=5, first_unit=1, digest="d")
-    assert without_untrained == [ChainWork(0, "connected", 3, 5, 2)]
 
 
 def manifest_for(config: dict, checksum: str = "oracle") -> dict:

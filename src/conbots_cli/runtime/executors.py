@@ -56,7 +56,7 @@ stopped: the local pool's worker processes are terminated, Ray tasks are cancell
 ``force=True``. Finished results already yielded are the caller's to keep.
 
 Events: the serial executor delivers them at once; the local pool through a ``multiprocessing``
-queue drained every :data:`POLL_SECONDS`; Ray with the task's result (when the task finishes).
+``SimpleQueue`` drained every :data:`POLL_SECONDS` and after each result; Ray with the task's result (when the task finishes).
 Ray tasks do not see the stop flag (they are cancelled instead when the caller stops).
 """
 
@@ -66,7 +66,6 @@ import concurrent.futures
 import functools
 import multiprocessing
 import os
-import queue as queue_module
 import sys
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
@@ -255,7 +254,9 @@ class LocalExecutor(_ExecutorBase):
 
     def _new_pool(self) -> concurrent.futures.ProcessPoolExecutor:
         if self._events is None:
-            self._events, self._stop = self._context.Queue(), self._context.Event()
+            # a SimpleQueue writes each event to the pipe before put() returns (no feeder thread),
+            # so every event of a task is readable once its result is: none is lost at the end
+            self._events, self._stop = self._context.SimpleQueue(), self._context.Event()
         return concurrent.futures.ProcessPoolExecutor(
             max_workers=self.workers,
             mp_context=self._context,
@@ -280,12 +281,8 @@ class LocalExecutor(_ExecutorBase):
 
     def _drain(self, on_event: Report) -> None:
         """Pass every queued progress event to ``on_event``."""
-        while self._events is not None:
-            try:
-                event = self._events.get_nowait()
-            except (queue_module.Empty, OSError, ValueError):
-                return
-            on_event(event)
+        while self._events is not None and not self._events.empty():
+            on_event(self._events.get())
 
     def run(self, fn: Callable[..., R], tasks: Sequence[Any], on_event: OnEvent = None) -> Iterator[tuple[int, R]]:
         report = on_event or _ignore

@@ -1,4 +1,6 @@
-"""Run folders: layout, manifest, config-mismatch check, the work list, and running it in parallel.
+"""Learner run folders: the layout, the manifest and config check (a :class:`RunFolder`), and
+running the jobs over an executor (:func:`run_jobs`). The work list is
+:func:`conbots_cli.learners.chains.chain_work`.
 
 A learner run folder ``RUN`` (written by ``conbots train-learner``, read by ``conbots evaluate``)::
 
@@ -22,17 +24,15 @@ with a one-line :class:`ConbotsError` naming the first differing field.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 
-from conbots_cli.learners import snapshots
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.executors import Event, Executor, LocalExecutor, Report, SerialExecutor, ShouldStop, run_ordered
 from conbots_cli.runtime.run_folder import FolderMessages, RunFolder, differences, digest, flatten, now_iso
 from conbots_cli.runtime.run_folder import identity as run_folder_identity
-from conbots_cli.runtime.versions import entry_point_version, package_versions
 
 RUN_FORMAT = "conbots-learner-run"
 RUN_FORMAT_VERSION = 1
@@ -171,73 +171,7 @@ def prepare_run(layout: RunLayout, manifest: dict[str, Any], force: bool) -> dic
 
 
 # --------------------------------------------------------------------------------------------
-# Work list
-
-
-@dataclass(frozen=True)
-class ChainWork:
-    """What is left to do for one (learner, condition) chain of game units.
-
-    ``first_unit``..``last_unit`` are the units to produce (none when ``first_unit > last_unit``);
-    ``resume_from`` is the unit whose snapshot the chain continues from, or ``None`` to start from
-    a freshly initialised learner.
-    """
-
-    learner: int
-    condition: str
-    first_unit: int
-    last_unit: int
-    resume_from: int | None
-
-    @property
-    def done(self) -> bool:
-        return self.first_unit > self.last_unit
-
-    @property
-    def pending_units(self) -> int:
-        return max(0, self.last_unit - self.first_unit + 1)
-
-
-def snapshot_matches(layout: RunLayout, learner: int, condition: str, unit: int, digest: str) -> bool:
-    """Whether the snapshot of (learner, condition, unit) is complete and belongs to a run with the
-    config digest ``digest``."""
-    stem = layout.snapshot_stem(learner, condition, unit)
-    try:
-        card = snapshots.read_card(stem)
-    except ConbotsError:
-        return False
-    return (
-        card.get("unit") == unit
-        and card.get("learner") == learner
-        and card.get("condition") == condition
-        and card.get("config_digest") == digest
-    )
-
-
-def chain_work(
-    layout: RunLayout, learners: int, conditions: Sequence[str], units: int, first_unit: int, digest: str
-) -> list[ChainWork]:
-    """The work list: one :class:`ChainWork` per (learner, condition), in (learner, condition) order.
-
-    A chain resumes after the longest run of complete snapshots ``first_unit``, ``first_unit`` + 1, …
-    (``first_unit`` is 0 when the untrained learner is saved, else 1); later snapshots after a gap
-    are recomputed (they come out identical: every unit is seeded from its own derived seeds).
-    """
-    work = []
-    for learner in range(learners):
-        for condition in conditions:
-            last_complete = None
-            for unit in range(first_unit, units + 1):
-                if not snapshot_matches(layout, learner, condition, unit, digest):
-                    break
-                last_complete = unit
-            start = first_unit if last_complete is None else last_complete + 1
-            work.append(ChainWork(learner, condition, start, units, last_complete))
-    return work
-
-
-# --------------------------------------------------------------------------------------------
-# Running jobs in parallel
+# Running jobs (the work list of a learner run is conbots_cli.learners.chains.chain_work)
 
 
 Job = TypeVar("Job")
@@ -269,45 +203,24 @@ def run_jobs(
         return run_ordered(executor, function, jobs, on_event)
 
 
-def versions() -> dict[str, str]:
-    """Versions of the packages a run's results depend on (:func:`package_versions`)."""
-    return package_versions()
-
-
-def plugin_version(plugin: str) -> str | None:
-    """The distribution and version that provide the task plugin ``plugin`` (``None`` if none).
-
-    Kept for the learner stages' callers; new code calls :func:`entry_point_version` with
-    ``conbots_cli.tasks.plugins.ENTRY_POINT_GROUP`` itself (imported here lazily: ``runtime`` sits
-    below ``tasks``)."""
-    from conbots_cli.runtime.plugins import ENTRY_POINT_GROUP
-
-    return entry_point_version(ENTRY_POINT_GROUP, plugin)
-
-
-def iter_chains(learners: int, conditions: Iterable[str]) -> list[tuple[int, str]]:
-    """All (learner, condition) pairs in the run's canonical order."""
-    return [(learner, condition) for learner in range(learners) for condition in conditions]
-
-
 __all__ = [
-    "ChainWork",
     "Event",
+    "MESSAGES",
+    "Report",
     "RunLayout",
-    "chain_work",
+    "SCOPE_FIELDS",
+    "ShouldStop",
     "check_compatible",
     "clear_run",
     "config_differences",
     "config_digest",
     "flatten",
     "identity",
-    "iter_chains",
+    "manifest_differences",
     "now_iso",
-    "plugin_version",
     "prepare_run",
     "read_manifest",
     "require_manifest",
+    "run_folder",
     "run_jobs",
-    "snapshot_matches",
-    "versions",
 ]
