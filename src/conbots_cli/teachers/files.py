@@ -25,13 +25,14 @@ from __future__ import annotations
 
 import hashlib
 import json
+import struct
 from collections.abc import Mapping
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
 from safetensors import SafetensorError
-from safetensors.numpy import load_file, save_file
+from safetensors.numpy import load_file, save
 
 from conbots_cli.board.observation import OBSERVATION_SIZE
 from conbots_cli.board.teacher_interface import ACTION_SIZE, BatchTeacher, OracleTeacher
@@ -58,6 +59,23 @@ CARD_KEYS: tuple[str, ...] = (
 """Keys every saved card carries (``None`` where unknown), besides the format fields."""
 
 
+def canonical_header(data: bytes) -> bytes:
+    """``data`` (a safetensors file) with its header's ``__metadata__`` keys in sorted order.
+
+    safetensors keeps the metadata in a hash map, so two saves of the same teacher could order
+    ``format`` and ``kind`` differently and differ in their SHA-256; the header has the same length
+    either way, so it is rewritten in place and the tensors' bytes are untouched.
+    """
+    length = struct.unpack("<Q", data[:8])[0]
+    header = json.loads(data[8 : 8 + length])
+    if "__metadata__" in header:
+        header["__metadata__"] = dict(sorted(header["__metadata__"].items()))
+    text = json.dumps(header, separators=(",", ":")).encode("utf-8")
+    if len(text) > length:  # cannot happen for the same content; keep the original then
+        return data
+    return data[:8] + text + b" " * (length - len(text)) + data[8 + length :]
+
+
 def save_teacher(teacher: MlpTeacher, directory: str | Path, card: Mapping[str, Any] | None = None) -> Path:
     """Write ``teacher`` as ``directory/teacher.safetensors`` + ``directory/teacher.json``.
 
@@ -78,8 +96,9 @@ def save_teacher(teacher: MlpTeacher, directory: str | Path, card: Mapping[str, 
     directory.mkdir(parents=True, exist_ok=True)
     tensors = teacher.state_dict()
     weights_path = directory / WEIGHTS_FILE
+    data = canonical_header(save(tensors, metadata={"format": TEACHER_FORMAT, "kind": "mlp"}))
     with atomic_path(weights_path, suffix=".safetensors") as temporary:
-        save_file(tensors, str(temporary), metadata={"format": TEACHER_FORMAT, "kind": "mlp"})
+        Path(temporary).write_bytes(data)
     given = dict(teacher.card if card is None else card)
     full: dict[str, Any] = {"format": TEACHER_FORMAT, "format_version": TEACHER_FORMAT_VERSION, "kind": "mlp"}
     for key in CARD_KEYS:
