@@ -24,6 +24,9 @@ from rich.table import Table
 
 from conbots_cli.errors import ConbotsError
 
+# The recordings, the simulator and the archive import load scipy (about 0.5 s): imported in the
+# commands that use them, so `conbots --help` and the other commands start fast.
+
 console = Console(highlight=False, soft_wrap=True)
 
 

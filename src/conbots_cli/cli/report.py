@@ -14,14 +14,14 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
+from conbots_cli.errors import ConbotsError
+
 console = Console(highlight=False)
 Value = TypeVar("Value", int, float)
 
 
 def parse_task_values(pairs: Sequence[str], flag: str, cast: Callable[[str], Value]) -> dict[str, Value]:
     """``TASK=VALUE`` strings → ``{task: value}``; :class:`ConbotsError` naming a malformed pair."""
-    from conbots_cli.errors import ConbotsError
-
     values: dict[str, Value] = {}
     for pair in pairs:
         task, sep, text = pair.partition("=")
@@ -56,7 +56,7 @@ def register(app: typer.Typer) -> None:
         ),
     ) -> None:
         """Test H1-H4 per task and write report.md, a self-contained report.html, report.json and PNG figures."""
-        from conbots_cli.reporting.report import build_report
+        from conbots_cli.reporting.report import build_report  # pyarrow and scipy: lazily, for start-up speed
 
         with console.status("report") as status:
             result = build_report(

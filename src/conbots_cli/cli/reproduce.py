@@ -78,7 +78,7 @@ def register(app: typer.Typer) -> None:
         task_option: list[str] = task_option_flag(),
     ) -> None:
         """Recordings -> expert data -> GAIL teacher -> learners (connected / alone) -> evaluation on FC and WESL -> report."""
-        from conbots_cli.experiments.reproduce import load_config, run_pipeline
+        from conbots_cli.experiments.reproduce import load_config, run_pipeline  # torch: lazily, for start-up speed
 
         if preset is None and config is None:
             preset = "quick"

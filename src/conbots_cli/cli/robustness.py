@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 from statistics import median
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 from rich import box
@@ -22,7 +22,9 @@ from conbots_cli.cli.options import task_option_flag, task_option_overrides
 from conbots_cli.runtime.config import build_config
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.executors import EXECUTORS, make_executor
-from conbots_cli.experiments.robustness import Cell, RobustnessConfig, run_sweep
+
+if TYPE_CHECKING:
+    from conbots_cli.experiments.robustness import Cell
 
 console = Console(highlight=False)
 
@@ -94,6 +96,10 @@ def register(app: typer.Typer) -> None:
         task_option: list[str] = task_option_flag(),
     ) -> None:
         """Train and evaluate learners over noise level × type × condition; write robustness.{json,csv,md,png}."""
+        # the sweep loads the evaluation and statistics stack (scipy, torch in the cells): lazily, so
+        # `conbots --help` and the other commands start fast
+        from conbots_cli.experiments.robustness import RobustnessConfig, run_sweep
+
         grid = build_config(
             RobustnessConfig,
             config,

@@ -1,7 +1,7 @@
 """``conbots train-teacher`` (GAIL) and ``conbots teacher-card`` (a teacher's quality summary).
 
 Thin: parse flags, build the validated config, show progress, call
-:func:`conbots_cli.teachers.gail.train_teacher` or :func:`conbots_cli.teachers.quality.teacher_summary`.
+:func:`conbots_cli.teachers.training.train_teacher` or :func:`conbots_cli.teachers.quality.teacher_summary`.
 See ``docs/teacher.md``.
 """
 
@@ -16,7 +16,17 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
+from conbots_cli.board import physics
+from conbots_cli.data.expert import load_expert_dataset
+from conbots_cli.data.sax import load_archive_expert_dataset
 from conbots_cli.errors import ConbotsError
+from conbots_cli.runtime.config import build_config
+from conbots_cli.runtime.io import read_config_file, sha256_file, write_json_atomic
+from conbots_cli.teachers import resolve_teacher
+
+# The training loop, its config (GAIL's networks) and the quality measures import torch and SB3, and
+# the recordings import scipy: imported in the commands that need them, so `conbots --help` and the
+# other commands start fast.
 
 console = Console(highlight=False)
 
@@ -28,7 +38,6 @@ def _expert_from_recordings(recordings: Path, out: Path, modality: str | None) -
     resumed run sees the very same expert file (a fresh ``.npz`` has new zip timestamps, hence a
     new checksum).
     """
-    from conbots_cli.runtime.io import sha256_file
     from conbots_cli.data.recordings import dataset_file_name, import_recording
 
     if not recordings.is_file():
@@ -59,8 +68,6 @@ def _coupling_given(config: Path | None) -> bool:
     """Whether the config file sets ``env.coupling.modality`` or ``env.coupling.stiffness``."""
     if config is None:
         return False
-    from conbots_cli.runtime.io import read_config_file
-
     env = read_config_file(config).get("env")
     coupling = env.get("coupling") if isinstance(env, dict) else None
     return isinstance(coupling, dict) and ("modality" in coupling or "stiffness" in coupling)
@@ -96,13 +103,9 @@ def train_teacher_command(
     ),
 ) -> None:
     """Train a virtual teacher by GAIL (TRPO generator) from expert demonstrations."""
-    from conbots_cli.board import physics
-    from conbots_cli.runtime.config import build_config
-    from conbots_cli.data.expert import load_expert_dataset
+    from conbots_cli.teachers.quality import tracking_quality
     from conbots_cli.teachers.training import train_teacher
     from conbots_cli.teachers.training_config import TeacherTrainingConfig
-    from conbots_cli.runtime.io import sha256_file
-    from conbots_cli.teachers.quality import tracking_quality
 
     if (expert is None) == (recordings is None):
         raise ConbotsError("give exactly one of --expert FILE.npz or --recordings FILE")
@@ -197,12 +200,8 @@ def teacher_card_command(
 ) -> None:
     """A teacher's quality: FC tracking with the heuristic learner, and how well a fresh
     discriminator tells it from the expert (held-out ROC AUC; 0.5 = indistinguishable)."""
-    from conbots_cli.board import physics
-    from conbots_cli.data.expert import load_expert_dataset
-    from conbots_cli.teachers.training_config import TeacherEnvConfig
-    from conbots_cli.runtime.io import write_json_atomic
     from conbots_cli.teachers.quality import teacher_summary
-    from conbots_cli.teachers import resolve_teacher
+    from conbots_cli.teachers.training_config import TeacherEnvConfig
 
     if modality is not None and modality.upper() not in physics.MODALITIES:
         raise ConbotsError(f"--modality {modality!r}: expected one of {', '.join(physics.MODALITIES)}")
@@ -213,8 +212,6 @@ def teacher_card_command(
         dataset = load_expert_dataset(expert)
         data_label = str(expert)
     elif str(path).lower().endswith(".zip"):
-        from conbots_cli.data.sax import load_archive_expert_dataset
-
         dataset = load_archive_expert_dataset(path)
         data_label = f"{Path(path).name} (its own demonstrations)"
     card = getattr(teacher, "card", {}) or {}
