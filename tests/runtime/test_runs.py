@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 
@@ -23,20 +22,6 @@ def test_flatten_and_differences_ignore_scope_and_teacher_spec():
     assert runs.config_digest(old) == runs.config_digest(same_work) != runs.config_digest(new)
 
 
-def fake_snapshot(layout: RunLayout, learner: int, condition: str, unit: int, digest: str = "d") -> None:
-    """A snapshot card and weights file that pass the completeness check (the content is not a
-    real network: the work list only reads cards and checksums)."""
-    stem = layout.snapshot_stem(learner, condition, unit)
-    stem.parent.mkdir(parents=True, exist_ok=True)
-    weights = stem.with_name(stem.name + ".safetensors")
-    weights.write_bytes(f"{learner}{condition}{unit}".encode())
-    card = {
-        "format": "conbots-learner", "format_version": 1, "learner": learner, "condition": condition, "unit": unit,
-        "config_digest": digest, "weights": {"file": weights.name, "sha256": hashlib.sha256(weights.read_bytes()).hexdigest()},
-    }
-    stem.with_name(stem.name + ".json").write_text(json.dumps(card))
-
-
 def manifest_for(config: dict, checksum: str = "oracle") -> dict:
     return {"format": runs.RUN_FORMAT, "format_version": 1, "created": "then", "config": config, "teacher": {"spec": config["teacher"], "checksum": checksum}}
 
@@ -52,7 +37,8 @@ def test_prepare_run_checks_ownership_and_config(tmp_path):
         runs.prepare_run(layout, manifest_for({**config, "seed": 1}), force=False)
     with pytest.raises(ConbotsError, match=r"field teacher: oracle \(checksum oracle\) vs /t.zip \(checksum abc\)"):
         runs.prepare_run(layout, manifest_for({**config, "teacher": "/t.zip"}, "abc"), force=False)
-    fake_snapshot(layout, 0, "connected", 0)
+    layout.snapshot_stem(0, "connected", 0).parent.mkdir(parents=True)
+    layout.snapshot_stem(0, "connected", 0).with_suffix(".json").write_text("{}")
     (layout.root / "mine.txt").write_text("kept")
     runs.prepare_run(layout, manifest_for({**config, "seed": 1}), force=True)
     assert not layout.learners_dir.exists() and (layout.root / "mine.txt").read_text() == "kept"

@@ -79,16 +79,21 @@ OFFSET_TASK = "fc"
 """The task whose option ``offset`` the :attr:`EnvConfig.offset` field is a shorthand for (the
 default task; ``offset = "random"`` is ``[task_options.fc] offset = "random"``)."""
 
-TaskOptions = dict[str, dict[str, Any]]
+def _lower_task_names(value: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    return {str(name).strip().lower(): dict(table) for name, table in value.items()}
+
+
+TaskOptions = Annotated[dict[str, dict[str, Any]], AfterValidator(_lower_task_names)]
 """Options per task name: ``{"wesl": {"placement": "centre"}}``; each task's table reaches its
-``episodes(purpose, count, seed, options)`` hook as it is (the task validates it)."""
+``episodes(purpose, count, seed, options)`` hook as it is (the task validates it). Task names are
+lower-cased. A config declares it as ``task_options: TaskOptions = Field(default_factory=dict)``."""
 
 
 def parse_task_options(pairs: Sequence[str], flag: str = "--task-option") -> TaskOptions:
     """``TASK.KEY=VALUE`` strings (``wesl.placement=centre``) → :data:`TaskOptions`; values are read
     as JSON where they parse (numbers, true, lists) and kept as text otherwise. A malformed pair is
     a one-line :class:`ConbotsError` naming it."""
-    options: TaskOptions = {}
+    options: dict[str, dict[str, Any]] = {}
     for pair in pairs:
         key, sep, value = pair.partition("=")
         task, dot, name = key.strip().partition(".")

@@ -13,7 +13,7 @@ from typing import Any
 
 import typer
 
-from conbots_cli.board.config import TaskOptions, parse_task_options
+from conbots_cli.board.config import parse_task_options
 
 TASK_OPTION_HELP = "A task's option TASK.KEY=VALUE (repeatable), e.g. wesl.placement=centre or fc.offset=random."
 
@@ -26,7 +26,7 @@ def task_option_flag() -> Any:
 def task_option_overrides(pairs: Sequence[str], prefix: str = "") -> dict[str, Any]:
     """``--task-option`` pairs as :func:`conbots_cli.runtime.config.build_config` overrides with
     dotted names (``{prefix}task_options.wesl.placement``), so they merge with the file's tables."""
-    options: TaskOptions = parse_task_options(pairs)
+    options = parse_task_options(pairs)
     return {f"{prefix}task_options.{task}.{key}": value for task, table in options.items() for key, value in table.items()}
 
 

@@ -174,11 +174,6 @@ class ReproduceConfig(StrictModel):
         default_factory=dict, description="options per task ([task_options.wesl] placement = 'centre'): training and evaluation episodes"
     )
 
-    @field_validator("task_options")
-    @classmethod
-    def _lower_task_names(cls, value: TaskOptions) -> TaskOptions:
-        return {name.strip().lower(): dict(table) for name, table in value.items()}
-
     def learner_run_config(self, teacher_spec: str, modality: str) -> LearnerRunConfig:
         """The learners stage's run config; the top-level options of its training task join its board."""
         run = self.learners.run_config(teacher_spec, modality)

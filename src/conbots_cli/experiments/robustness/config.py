@@ -116,11 +116,6 @@ class RobustnessConfig(StrictModel):
         default_factory=dict, description="options per task ([task_options.wesl] placement = 'centre'): training and evaluation episodes"
     )
 
-    @field_validator("task_options")
-    @classmethod
-    def _lower_task_names(cls, value: TaskOptions) -> TaskOptions:
-        return {name.strip().lower(): dict(table) for name, table in value.items()}
-
     @model_validator(mode="before")
     @classmethod
     def _default_units(cls, data: Any) -> Any:
