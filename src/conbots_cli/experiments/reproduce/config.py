@@ -38,7 +38,9 @@ from conbots_cli.runtime.config import StrictModel, build_config
 from conbots_cli.teachers.registry import teacher_algorithms
 from conbots_cli.teachers.training_config import TeacherEnvConfig, TeacherTrainingConfig
 
-PRESETS_PACKAGE = "conbots_cli.experiments.presets"
+PRESETS_PACKAGE = "conbots_cli.experiments"
+PRESETS_FOLDER = "presets"
+"""The presets are ``conbots_cli/experiments/presets/*.toml`` (package data, not a package)."""
 ORACLE = "oracle"
 """The teacher kind that needs no training: the ideal tracker (for tests and quick looks)."""
 
@@ -191,7 +193,7 @@ class ReproduceConfig(StrictModel):
 
 def preset_names() -> tuple[str, ...]:
     """The presets shipped with conbots (the ``.toml`` files of :data:`PRESETS_PACKAGE`), sorted."""
-    folder = resources.files(PRESETS_PACKAGE)
+    folder = resources.files(PRESETS_PACKAGE).joinpath(PRESETS_FOLDER)
     return tuple(sorted(entry.name.removesuffix(".toml") for entry in folder.iterdir() if entry.name.endswith(".toml")))
 
 
@@ -200,7 +202,7 @@ def preset_path(name: str) -> Path:
     names = preset_names()
     if name not in names:
         raise ConbotsError(f"--preset {name!r}: expected one of {', '.join(names)}")
-    return Path(str(resources.files(PRESETS_PACKAGE).joinpath(f"{name}.toml")))
+    return Path(str(resources.files(PRESETS_PACKAGE).joinpath(PRESETS_FOLDER, f"{name}.toml")))
 
 
 def preset_config(name: str) -> ReproduceConfig:
