@@ -63,6 +63,19 @@ def sha256_file(path: str | os.PathLike[str]) -> str:
     return digest.hexdigest()
 
 
+def read_json_file(path: str | os.PathLike[str], label: str = "", hint: str = "") -> Any:
+    """The JSON value in ``path``; one-line :class:`ConbotsError` when it is unreadable or not JSON:
+    ``"<label><path>: unreadable (…)<hint>"`` / ``"…: not valid JSON (msg, line n)<hint>"`` (e.g.
+    ``label="teacher card "``, ``hint="; use --force to start over"``)."""
+    path = Path(path)
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConbotsError(f"{label}{path}: unreadable ({exc}){hint}") from None
+    except json.JSONDecodeError as exc:
+        raise ConbotsError(f"{label}{path}: not valid JSON ({exc.msg}, line {exc.lineno}){hint}") from None
+
+
 def read_config_file(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Read a TOML, YAML or JSON config file into a dict; one-line errors name the file."""
     path = Path(path)

@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from conbots_cli.errors import ConbotsError
-from conbots_cli.runtime.io import sha256_file, write_text_atomic
+from conbots_cli.runtime.io import read_json_file, sha256_file, write_text_atomic
 from conbots_cli.runtime.jsonsafe import json_ready
 
 MANIFEST_FILE = "manifest.json"
@@ -169,12 +169,7 @@ class RunFolder:
         path = self.manifest_path
         if not path.exists():
             return None
-        try:
-            manifest = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConbotsError(f"{path}: unreadable ({exc}); use --force to start over") from None
-        except json.JSONDecodeError as exc:
-            raise ConbotsError(f"{path}: not valid JSON ({exc.msg}, line {exc.lineno}); use --force to start over") from None
+        manifest = read_json_file(path, hint="; use --force to start over")
         ours = isinstance(manifest, dict) and manifest.get("format") == self.format
         if not ours or any(not isinstance(manifest.get(name), dict) for name in self.required):
             raise self._error(self.messages.foreign_manifest)
