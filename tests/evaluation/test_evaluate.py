@@ -181,10 +181,10 @@ def test_evaluate_writes_a_tidy_table_and_paths(run_copy, capsys):
     assert "mean similarity" in output and "connected" in output and "alone" in output
     table = pq.read_table(run_copy / "scores.parquet").to_pydict()
     assert tuple(table) == SCORE_COLUMNS
-    assert len(table["learner"]) == 2 * 2 * 2 * (4 + 4)
-    keys = set(zip(table["learner"], table["condition"], table["unit"], table["task"], table["episode"]))
-    assert len(keys) == len(table["learner"])  # one row per (learner, condition, unit, task, episode)
-    assert set(table["coupling"]) == {"teacher"} and set(table["noise"]) == {"normal"}
+    assert len(table["learner"]) == 2 * 2 * 2 * (4 + 4) * 2  # guided and retention by default
+    keys = set(zip(table["learner"], table["condition"], table["unit"], table["task"], table["episode"], table["coupling"]))
+    assert len(keys) == len(table["learner"])  # one row per (learner, condition, unit, task, episode, coupling)
+    assert set(table["coupling"]) == {"teacher", "none"} and set(table["noise"]) == {"normal"}
     assert set(table["noise_level"]) == {16.0} and set(table["modality"]) == {"LH"}
     assert all(0.0 <= s <= 1.0 for s in table["similarity"]) and all(d >= 0 for d in table["distance"])
     assert set(table["steps"]) == {0, 100}
@@ -193,7 +193,7 @@ def test_evaluate_writes_a_tidy_table_and_paths(run_copy, capsys):
     with np.load(run_copy / "paths" / "fc-teacher.npz", allow_pickle=False) as data:
         assert data["paths"].shape == (2 * 2 * 2 * 4, 250, 2)
         assert data["targets"].shape == (4, 250, 2)
-        fc_rows = [i for i, task in enumerate(table["task"]) if task == "fc"]
+        fc_rows = [i for i, task in enumerate(table["task"]) if task == "fc" and table["coupling"][i] == "teacher"]
         task = get_task("fc")
         for row, table_row in enumerate(fc_rows[:5]):
             assert data["learner"][row] == table["learner"][table_row]
@@ -214,7 +214,7 @@ def test_unit_zero_is_shared_by_both_conditions(trained_run):
 
 
 def test_coupling_none_removes_only_the_force(run_copy):
-    teacher = evaluate_run(run_copy, ["fc"], episodes=3)
+    teacher = evaluate_run(run_copy, ["fc"], episodes=3, coupling="teacher")
     none = evaluate_run(run_copy, ["fc"], episodes=3, coupling="none")
     assert teacher.evaluated == 8 and none.evaluated == 8
     table = pq.read_table(run_copy / "scores.parquet").to_pydict()
@@ -246,16 +246,16 @@ def test_rerun_skips_finished_work_and_force_redoes_it(run_copy):
     first = evaluate_run(run_copy, ["wesl"], episodes=2)
     before = pq.read_table(run_copy / "scores.parquet").to_pydict()
     again = evaluate_run(run_copy, ["wesl"], episodes=2)
-    assert (first.evaluated, first.skipped) == (8, 0)
-    assert (again.evaluated, again.skipped) == (0, 8)
+    assert (first.evaluated, first.skipped) == (16, 0)  # guided and retention
+    assert (again.evaluated, again.skipped) == (0, 16)
     assert pq.read_table(run_copy / "scores.parquet").to_pydict() == before
     part = RunLayout(run_copy).part_path("wesl", "teacher", 1, "alone", 1)
     part.unlink()
     resumed = evaluate_run(run_copy, ["wesl"], episodes=2)
-    assert (resumed.evaluated, resumed.skipped) == (1, 7)
+    assert (resumed.evaluated, resumed.skipped) == (1, 15)
     assert pq.read_table(run_copy / "scores.parquet").to_pydict() == before
     forced = evaluate_run(run_copy, ["wesl"], episodes=2, force=True)
-    assert (forced.evaluated, forced.skipped) == (8, 0)
+    assert (forced.evaluated, forced.skipped) == (16, 0)
     assert pq.read_table(run_copy / "scores.parquet").to_pydict() == before
 
 

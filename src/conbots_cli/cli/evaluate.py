@@ -21,6 +21,11 @@ from conbots_cli.cli.train_learner import make_progress
 from conbots_cli.runtime.runs import RunLayout, require_manifest
 
 console = Console(highlight=False, soft_wrap=True)
+EVALUATION_LABELS = {
+    "teacher": "guided (coupling teacher, as trained)",
+    "none": "retention test (coupling none, learner alone)",
+    "none-hidden": "retention test, teacher hidden (coupling none)",
+}
 
 
 def means_tables(summary: EvaluateSummary) -> list[Table]:
@@ -31,7 +36,8 @@ def means_tables(summary: EvaluateSummary) -> list[Table]:
     for task, coupling in groups:
         conditions = sorted({c for t, k, c, _ in summary.means if (t, k) == (task, coupling)}, key=("connected", "alone").index)
         units = sorted({u for t, k, _, u in summary.means if (t, k) == (task, coupling)})
-        table = Table(title=f"{task} (coupling {coupling}): mean similarity (Fréchet)", box=box.SIMPLE)
+        label = EVALUATION_LABELS.get(coupling, f"coupling {coupling}")
+        table = Table(title=f"{task}, {label}: mean similarity (Fréchet)", box=box.SIMPLE)
         table.add_column("unit", justify="right")
         for condition in conditions:
             table.add_column(condition, justify="right")
@@ -52,7 +58,15 @@ def register(app: typer.Typer) -> None:
     def evaluate(
         run: Path = typer.Argument(..., help="Run folder written by conbots train-learner."),
         task: list[str] = typer.Option([], "--task", help="Task to evaluate on (repeatable; default: the run's training task)."),
-        coupling: str = typer.Option("teacher", "--coupling", help="teacher: attached as in training; none: no spring force."),
+        coupling: str = typer.Option(
+            "both", "--coupling",
+            help="teacher: guided, as trained; none: retention test, the learner alone (no spring); both (default).",
+        ),
+        retention: str = typer.Option(
+            "teacher-visible", "--retention",
+            help="Retention test's observation: teacher-visible (as trained, default) or teacher-hidden "
+            "(the teacher's slots hold the learner's own position; docs/learners.md).",
+        ),
         episodes: int | None = typer.Option(None, "--episodes", help="Evaluation episodes per task (default: the task's size, FC 50, WESL 26)."),
         eval_noise: str | None = typer.Option(None, "--eval-noise", help="Learner's noise while evaluated (default: the run's)."),
         eval_noise_level: float | None = typer.Option(None, "--eval-noise-level", help="Level of that noise (default: the kind's)."),
@@ -83,6 +97,7 @@ def register(app: typer.Typer) -> None:
                 run,
                 tasks,
                 coupling=coupling,
+                retention=retention,
                 episodes=episodes,
                 noise=eval_noise,
                 noise_level=eval_noise_level,

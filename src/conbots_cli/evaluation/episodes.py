@@ -17,7 +17,7 @@ from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import Field, ValidationError, model_serializer
+from pydantic import Field, ValidationError, model_serializer, model_validator
 
 from conbots_cli.board.config import NoiseConfig
 from conbots_cli.board.envs import draw_episode
@@ -29,6 +29,9 @@ from conbots_cli.tasks import Task
 FloatArray = NDArray[np.float64]
 Coupling = Literal["teacher", "none"]
 COUPLINGS: tuple[str, ...] = ("teacher", "none")
+TeacherView = Literal["visible", "hidden"]
+RETENTION_VIEWS: dict[str, str] = {"teacher-visible": "visible", "teacher-hidden": "hidden"}
+"""``--retention`` choices → :attr:`EvaluationSettings.teacher_view` (default ``teacher-visible``)."""
 EPISODES_FILE = "episodes.npz"
 
 
@@ -44,20 +47,51 @@ class EvaluationSettings(StrictModel):
     options: dict[str, Any] = Field(
         default_factory=dict, description="the task's options for its episodes hook (task_options.<task>)"
     )
+    teacher_view: TeacherView = Field(
+        "visible",
+        description="the teacher's slots of the learner's observation: the teacher (visible, as trained) or the "
+        "learner's own position (hidden; retention only, --retention teacher-hidden)",
+    )
+
+    @model_validator(mode="after")
+    def _hidden_only_in_retention(self) -> "EvaluationSettings":
+        if self.teacher_view == "hidden" and self.coupling != "none":
+            raise ValueError("teacher_view 'hidden' is a retention variant: it needs coupling 'none'")
+        return self
 
     @model_serializer(mode="wrap")
-    def _without_empty_options(self, handler: Any) -> dict[str, Any]:
-        """No ``options`` key when there are none: settings recorded before the field existed keep
-        their digest."""
+    def _without_defaults_added_later(self, handler: Any) -> dict[str, Any]:
+        """No ``options`` key when there are none and no ``teacher_view`` key when visible: settings
+        recorded before these fields existed keep their digest."""
         data = handler(self)
-        if isinstance(data, dict) and not data.get("options", True):
-            data.pop("options")
+        if isinstance(data, dict):
+            if not data.get("options", True):
+                data.pop("options")
+            if data.get("teacher_view") == "visible":
+                data.pop("teacher_view")
         return data
+
+    @property
+    def key(self) -> str:
+        """The evaluation's name in folders and in the score table's ``coupling`` column:
+        ``teacher`` (guided), ``none`` (retention) or ``none-hidden`` (retention, teacher hidden)."""
+        return f"{self.coupling}-hidden" if self.teacher_view == "hidden" else self.coupling
 
     def digest(self) -> str:
         """SHA-256 of the settings' canonical JSON (recorded in every result part)."""
         text = json.dumps(self.model_dump(mode="json"), sort_keys=True)
         return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def evaluation_keys(coupling: str, retention: str = "teacher-visible") -> list[tuple[str, str]]:
+    """The (coupling, teacher view) pairs ``--coupling teacher|none|both`` and ``--retention`` ask
+    for, guided first; :class:`ConbotsError` for an unknown choice."""
+    if coupling not in (*COUPLINGS, "both"):
+        raise ConbotsError(f"--coupling {coupling!r}: expected one of {', '.join(COUPLINGS)}, both")
+    if retention not in RETENTION_VIEWS:
+        raise ConbotsError(f"--retention {retention!r}: expected one of {', '.join(RETENTION_VIEWS)}")
+    couplings = list(COUPLINGS) if coupling == "both" else [coupling]
+    return [(c, RETENTION_VIEWS[retention] if c == "none" else "visible") for c in couplings]
 
 
 def task_code(name: str) -> int:
@@ -140,10 +174,12 @@ def evaluation_noise(run_noise: NoiseConfig, kind: str | None, level: float | No
 __all__ = [
     "COUPLINGS",
     "EPISODES_FILE",
+    "RETENTION_VIEWS",
     "Coupling",
     "EvaluationSet",
     "EvaluationSettings",
     "episode_seed",
+    "evaluation_keys",
     "evaluation_noise",
     "evaluation_set",
     "load_episodes",

@@ -32,6 +32,9 @@ from conbots_cli.tasks import Task
 from conbots_cli.board.teacher_interface import as_batch_teacher
 
 FloatArray = NDArray[np.float64]
+TEACHER_VIEWS: tuple[str, ...] = ("visible", "hidden")
+"""What the teacher's slots of the learner's observation hold: the teacher (as trained) or the
+learner's own position (``--retention teacher-hidden``)."""
 
 
 def rollout(
@@ -43,9 +46,33 @@ def rollout(
     stiffness: physics.Stiffness,
     connected: bool,
     step_scale: float = 1.0,
+    teacher_view: str = "visible",
 ) -> FloatArray:
-    """The learners' paths ``(P, E, T, 2)`` for E equal-length episodes ``(E, T, 2)`` seen through
-    the noise ``offsets`` ``(E, T, 2)``, every one of the P policies playing every episode.
+    """The learners' paths ``(P, E, T, 2)``: :func:`rollout_pair`'s first half."""
+    return rollout_pair(
+        policy, teacher, episodes, offsets,
+        stiffness=stiffness, connected=connected, step_scale=step_scale, teacher_view=teacher_view,
+    )[0]
+
+
+def rollout_pair(
+    policy: BatchPolicy,
+    teacher: Any,
+    episodes: FloatArray,
+    offsets: FloatArray,
+    *,
+    stiffness: physics.Stiffness,
+    connected: bool,
+    step_scale: float = 1.0,
+    teacher_view: str = "visible",
+) -> tuple[FloatArray, FloatArray]:
+    """The learners' and the teachers' paths, each ``(P, E, T, 2)``, for E equal-length episodes
+    ``(E, T, 2)`` seen through the noise ``offsets`` ``(E, T, 2)``, every one of the P policies
+    playing every episode (each with its own teacher).
+
+    ``teacher_view="hidden"`` (the retention variant ``--retention teacher-hidden``): the teacher's
+    slots of the *learner's* observation hold the learner's own position (Υ := Λ, the view of a
+    pair whose spring is at rest); the teacher still moves and acts on its own true observation.
 
     Follows the environment step by step (:mod:`conbots_cli.board.envs`): at step t the pair acts on row
     t − 1, the target then moves to row min(t, T − 1). The path is the learner's T positions after
@@ -63,9 +90,13 @@ def rollout(
     targets = np.broadcast_to(episodes[None], (policies, count, length, 2)).reshape(rows, length, 2)
     noise = np.broadcast_to(offsets[None], (policies, count, length, 2)).reshape(rows, length, 2)
     state = physics.reset_pairs(targets[:, 0], noise[:, 0])
+    if teacher_view not in TEACHER_VIEWS:
+        raise ValueError(f"teacher_view {teacher_view!r}: expected one of {', '.join(TEACHER_VIEWS)}")
+    hidden = teacher_view == "hidden"
     paths = np.empty((rows, length, 2))
+    teacher_paths = np.empty((rows, length, 2))
     for step in range(1, length + 1):
-        seen = encode_observation(state.teacher, state.learner, state.seen_target)
+        seen = encode_observation(state.learner if hidden else state.teacher, state.learner, state.seen_target)
         true = encode_observation(state.teacher, state.learner, state.target)
         learner_action = policy.act(seen.reshape(policies, count, 6)).reshape(rows, 2)
         teacher_action = teacher.act(true)
@@ -81,7 +112,8 @@ def rollout(
             step_scale=step_scale,
         ).state
         paths[:, step - 1] = state.learner
-    return paths.reshape(policies, count, length, 2)
+        teacher_paths[:, step - 1] = state.teacher
+    return paths.reshape(policies, count, length, 2), teacher_paths.reshape(policies, count, length, 2)
 
 
 def rollout_episodes(
@@ -92,19 +124,34 @@ def rollout_episodes(
     **board: Any,
 ) -> list[FloatArray]:
     """Paths of every policy on episodes of any lengths: one ``(P, T_e, 2)`` array per episode, in
-    episode order. Episodes of equal length roll out together (:func:`rollout`); ``board`` is
-    ``stiffness``, ``connected`` and ``step_scale``."""
+    episode order (:func:`rollout_episode_pairs`' learner half)."""
+    return rollout_episode_pairs(policy, teacher, episodes, offsets, **board)[0]
+
+
+def rollout_episode_pairs(
+    policy: BatchPolicy,
+    teacher: Any,
+    episodes: Sequence[FloatArray],
+    offsets: Sequence[FloatArray],
+    **board: Any,
+) -> tuple[list[FloatArray], list[FloatArray]]:
+    """Learner and teacher paths of every policy on episodes of any lengths: two lists of one
+    ``(P, T_e, 2)`` array per episode, in episode order. Episodes of equal length roll out together
+    (:func:`rollout_pair`); ``board`` is ``stiffness``, ``connected``, ``step_scale`` and
+    ``teacher_view``."""
     groups: dict[int, list[int]] = defaultdict(list)
     for index, episode in enumerate(episodes):
         groups[len(episode)].append(index)
     paths: list[FloatArray | None] = [None] * len(episodes)
+    teacher_paths: list[FloatArray | None] = [None] * len(episodes)
     for indices in groups.values():
-        batch = rollout(
+        batch, teacher_batch = rollout_pair(
             policy, teacher, np.stack([episodes[i] for i in indices]), np.stack([offsets[i] for i in indices]), **board
         )
         for position, index in enumerate(indices):
             paths[index] = batch[:, position]
-    return paths  # type: ignore[return-value]
+            teacher_paths[index] = teacher_batch[:, position]
+    return paths, teacher_paths  # type: ignore[return-value]
 
 
 def sequential_paths(env: Any, policy: Any, episodes: Sequence[FloatArray], seeds: Sequence[int]) -> list[FloatArray]:
@@ -137,6 +184,8 @@ class ScoredRollouts:
     paths: list[FloatArray]
     similarity: FloatArray
     distance: FloatArray
+    teacher_paths: list[FloatArray] | None = None
+    """The teachers' paths beside the learners', the same shapes (each policy had its own teacher)."""
 
 
 def score_rollouts(
@@ -148,12 +197,13 @@ def score_rollouts(
     stiffness: physics.Stiffness,
     connected: bool,
     step_scale: float = 1.0,
+    teacher_view: str = "visible",
 ) -> ScoredRollouts:
-    """Roll every policy out on every episode of ``evaluation`` (:func:`rollout_episodes`) and score
-    each path against its episode with ``task.score``; see :class:`ScoredRollouts`."""
-    paths = rollout_episodes(
+    """Roll every policy out on every episode of ``evaluation`` (:func:`rollout_episode_pairs`) and
+    score each learner path against its episode with ``task.score``; see :class:`ScoredRollouts`."""
+    paths, teacher_paths = rollout_episode_pairs(
         policy, teacher, evaluation.episodes, evaluation.offsets,
-        stiffness=stiffness, connected=connected, step_scale=step_scale,
+        stiffness=stiffness, connected=connected, step_scale=step_scale, teacher_view=teacher_view,
     )
     similarity = np.empty((policy.count, len(paths)))
     distance = np.empty((policy.count, len(paths)))
@@ -161,7 +211,10 @@ def score_rollouts(
         for index, episode_paths in enumerate(paths):
             score = task.score(episode_paths[position], evaluation.episodes[index])
             similarity[position, index], distance[position, index] = score.similarity, score.distance
-    return ScoredRollouts(paths, similarity, distance)
+    return ScoredRollouts(paths, similarity, distance, teacher_paths)
 
 
-__all__ = ["ScoredRollouts", "rollout", "rollout_episodes", "score_rollouts", "sequential_paths"]
+__all__ = [
+    "TEACHER_VIEWS", "ScoredRollouts", "rollout", "rollout_episode_pairs", "rollout_episodes", "rollout_pair",
+    "score_rollouts", "sequential_paths",
+]

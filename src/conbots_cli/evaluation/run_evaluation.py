@@ -7,12 +7,17 @@ task's rule (:meth:`conbots_cli.tasks.Task.score`), through the shared loop
 deterministic batch policy (SB3 A2C: :class:`~conbots_cli.learners.mlp_policy.MeanPolicy`), all
 the snapshots of one chain together.
 
-The board is the one the learner was trained on (modality, step scale) with the run's teacher
-attached *as in training* (``coupling="teacher"``): the spring acts on connected learners; alone
-learners have no forces but still see the teacher move. ``coupling="none"`` removes the forces for
-every learner — the teacher still moves and is seen, so the observation stays the one the learner
-was trained on — and measures what the learner does by itself. The learner sees the noisy target
-as in training (the run's noise unless overridden); the teacher sees the true target.
+Every snapshot is evaluated two ways by default (``coupling="both"``). **Guided**
+(``coupling="teacher"``): the board the learner was trained on (modality, step scale) with the
+run's teacher attached *as in training* — the spring acts on connected learners; alone learners
+have no forces but still see the teacher move. **Retention** (``coupling="none"``): the learner
+alone — no spring for any learner, the same episodes and noise draws; the teacher still moves and
+is seen, so the observation stays the one the learner was trained on (``retention="teacher-hidden"``
+instead puts the learner's own position in the teacher's slots; ``docs/learners.md``). For an alone
+learner the two are the same computation, done once and stored under both. The teacher's path is
+stored beside each learner's. The learner sees the noisy target as in training (the run's noise
+unless overridden); the teacher sees the true target. Each evaluation also gets its reference
+lines (motionless, heuristic follower, teacher: :mod:`conbots_cli.evaluation.references`).
 
 Every snapshot plays the same episodes through the same noise
 (:mod:`conbots_cli.evaluation.episodes`); results are one part per (evaluation, snapshot)
@@ -33,15 +38,16 @@ import numpy as np
 
 from conbots_cli.errors import ConbotsError
 from conbots_cli.evaluation.episodes import (
-    COUPLINGS,
     EPISODES_FILE,
     EvaluationSettings,
+    evaluation_keys,
     evaluation_noise,
     evaluation_set,
     load_episodes,
     save_episodes,
 )
 from conbots_cli.evaluation.parts import part_is_current, write_part
+from conbots_cli.evaluation.references import ensure_references
 from conbots_cli.evaluation.rollout import score_rollouts
 from conbots_cli.evaluation.scores import SETTINGS_FILE, assemble_scores
 from conbots_cli.learners import snapshots
@@ -74,11 +80,17 @@ class EvalJob:
 
 def evaluate_chain(job: EvalJob, report: runs.Report, should_stop: runs.ShouldStop) -> list[tuple[str, str, int]]:
     """Evaluate one chain's snapshots under each evaluation of ``job.work``; write one part per
-    (evaluation, snapshot). Returns (task, coupling, snapshots evaluated) per evaluation done."""
+    (evaluation, snapshot). Returns (task, evaluation key, snapshots evaluated) per evaluation done.
+
+    Evaluations whose rollouts are the same computation share them: an alone learner has no spring
+    in either coupling, so its guided and retention (teacher visible) parts are one rollout, written
+    twice (:func:`rollout_key`).
+    """
     config = LearnerRunConfig.model_validate(job.config)
     layout = runs.RunLayout(Path(job.run_dir))
     stiffness = config.env.coupling.resolve()
     done = []
+    shared: dict[tuple[Any, ...], dict[int, dict[str, np.ndarray]]] = {}
     with torch_threads(1):
         teacher = resolve_teacher(job.teacher_spec)
         loaded: dict[int, LearnerState] = {}
@@ -86,38 +98,66 @@ def evaluate_chain(job: EvalJob, report: runs.Report, should_stop: runs.ShouldSt
             if should_stop():
                 break
             settings = EvaluationSettings.model_validate(data)
-            for unit in units:
+            connected = settings.coupling == "teacher" and job.condition == "connected"
+            results = shared.setdefault(rollout_key(settings, connected), {})
+            todo = [unit for unit in units if unit not in results]
+            for unit in todo:
                 if unit not in loaded:
                     loaded[unit] = snapshots.load_state(layout.snapshot_stem(job.learner, job.condition, unit))
-            try:
-                policy = config.algorithm.batch_policy([loaded[unit].tensors for unit in units])
-            except ValueError as exc:
-                raise ConbotsError(f"learner snapshots of {layout.chain_dir(job.learner, job.condition)}: {exc}") from None
-            task = get_task(settings.task)
-            episodes = load_episodes(layout.evaluation_dir(settings.task, settings.coupling))
-            connected = settings.coupling == "teacher" and job.condition == "connected"
-            scored = score_rollouts(
-                policy, teacher, task, episodes, stiffness=stiffness, connected=connected, step_scale=config.env.step_scale
-            )
+            if todo:
+                results.update(_rollout_units(config, layout, job, settings, teacher, stiffness, connected,
+                                              {unit: loaded[unit] for unit in todo}))
             digest = settings.digest()
-            lengths = np.asarray([len(episode) for episode in episodes.episodes], dtype=np.int64)
-            for position, unit in enumerate(units):
-                card = loaded[unit].card
+            for unit in units:
                 write_part(
-                    layout.part_path(settings.task, settings.coupling, job.learner, job.condition, unit),
-                    {
-                        "similarity": scored.similarity[position],
-                        "distance": scored.distance[position],
-                        "lengths": lengths,
-                        "points": np.concatenate([episode_paths[position] for episode_paths in scored.paths]),
-                        "steps": np.asarray(int(card.get("steps", 0))),
-                        "snapshot_sha": np.asarray(card["weights"]["sha256"]),
-                        "settings_digest": np.asarray(digest),
-                    },
+                    layout.part_path(settings.task, settings.key, job.learner, job.condition, unit),
+                    {**results[unit], "settings_digest": np.asarray(digest)},
                 )
             report(runs.Event("eval_done", job.learner, job.condition, -1, float(len(units)), settings.task))
-            done.append((settings.task, settings.coupling, len(units)))
+            done.append((settings.task, settings.key, len(units)))
     return done
+
+
+def rollout_key(settings: EvaluationSettings, connected: bool) -> tuple[Any, ...]:
+    """What a snapshot's rollout depends on besides its weights: the settings without the coupling,
+    and whether the spring acts. Equal keys are one computation."""
+    data = settings.model_dump(mode="json")
+    data.pop("coupling")
+    return (json.dumps(data, sort_keys=True), connected)
+
+
+def _rollout_units(
+    config: LearnerRunConfig, layout: runs.RunLayout, job: Any, settings: EvaluationSettings, teacher: Any,
+    stiffness: Any, connected: bool, states: Mapping[int, LearnerState],
+) -> dict[int, dict[str, np.ndarray]]:
+    """Roll the snapshots ``states`` (by unit) out together on the evaluation's episodes; per unit,
+    the arrays of its part (all but ``settings_digest``)."""
+    units = list(states)
+    try:
+        policy = config.algorithm.batch_policy([states[unit].tensors for unit in units])
+    except ValueError as exc:
+        raise ConbotsError(f"learner snapshots of {layout.chain_dir(job.learner, job.condition)}: {exc}") from None
+    task = get_task(settings.task)
+    episodes = load_episodes(layout.evaluation_dir(settings.task, settings.key))
+    scored = score_rollouts(
+        policy, teacher, task, episodes, stiffness=stiffness, connected=connected,
+        step_scale=config.env.step_scale, teacher_view=settings.teacher_view,
+    )
+    assert scored.teacher_paths is not None
+    lengths = np.asarray([len(episode) for episode in episodes.episodes], dtype=np.int64)
+    results = {}
+    for position, unit in enumerate(units):
+        card = states[unit].card
+        results[unit] = {
+            "similarity": scored.similarity[position],
+            "distance": scored.distance[position],
+            "lengths": lengths,
+            "points": np.concatenate([episode_paths[position] for episode_paths in scored.paths]),
+            "teacher_points": np.concatenate([episode_paths[position] for episode_paths in scored.teacher_paths]),
+            "steps": np.asarray(int(card.get("steps", 0))),
+            "snapshot_sha": np.asarray(card["weights"]["sha256"]),
+        }
+    return results
 
 
 def run_teacher_spec(layout: runs.RunLayout, manifest: Mapping[str, Any], override: str | None) -> str:
@@ -149,7 +189,7 @@ def open_evaluation(
     Settings differing from those recorded raise :class:`ConbotsError` unless ``force``, which
     removes that evaluation's results first.
     """
-    directory = layout.evaluation_dir(settings.task, settings.coupling)
+    directory = layout.evaluation_dir(settings.task, settings.key)
     settings_path = directory / SETTINGS_FILE
     if force and directory.exists():
         shutil.rmtree(directory)
@@ -231,7 +271,7 @@ def plan_jobs(
                 sha = shas.get((learner, condition, unit))
                 if sha is None:
                     continue
-                part = layout.part_path(settings.task, settings.coupling, learner, condition, unit)
+                part = layout.part_path(settings.task, settings.key, learner, condition, unit)
                 if not force and part_is_current(part, sha, digest):
                     skipped += 1
                 else:
@@ -256,7 +296,8 @@ def evaluate_run(
     run_dir: str | Path,
     tasks: Sequence[str],
     *,
-    coupling: str = "teacher",
+    coupling: str = "both",
+    retention: str = "teacher-visible",
     episodes: int | None = None,
     noise: str | None = None,
     noise_level: float | None = None,
@@ -271,15 +312,19 @@ def evaluate_run(
 ) -> EvaluateSummary:
     """Score every snapshot of the run at ``run_dir`` on each of ``tasks`` (see module docstring).
 
-    ``episodes`` defaults to each task's evaluation size; ``noise``/``noise_level`` override the
-    run's noise for the learner's view; ``seed`` is the evaluation seed. Finished parts are kept
-    and skipped on a rerun; ``force`` redoes the named tasks under ``coupling``. Writes
-    ``scores.parquet``, ``scores.csv`` and ``paths/<task>-<coupling>.npz``. ``on_plan(total)`` is
-    called with the number of (snapshot, task) evaluations to do. ``task_options`` (per task name)
-    override the run's ``env.task_options`` for the evaluation episodes.
+    ``coupling`` is ``teacher`` (guided, as trained), ``none`` (retention: the learner alone) or
+    ``both`` (default); ``retention`` is ``teacher-visible`` (default: the observation as in
+    training) or ``teacher-hidden`` (the teacher's slots hold the learner's own position; see
+    ``docs/learners.md``). ``episodes`` defaults to each task's evaluation size;
+    ``noise``/``noise_level`` override the run's noise for the learner's view; ``seed`` is the
+    evaluation seed. Finished parts are kept and skipped on a rerun; ``force`` redoes the named
+    tasks' evaluations. Writes ``scores.parquet``, ``scores.csv``, ``references.csv`` and
+    ``paths/<task>-<key>.npz`` (key: :attr:`EvaluationSettings.key`), and each evaluation's
+    reference lines (:mod:`conbots_cli.evaluation.references`). ``on_plan(total)`` is called with
+    the number of (snapshot, task) evaluations to do. ``task_options`` (per task name) override the
+    run's ``env.task_options`` for the evaluation episodes.
     """
-    if coupling not in COUPLINGS:
-        raise ConbotsError(f"--coupling {coupling!r}: expected one of {', '.join(COUPLINGS)}")
+    keys = evaluation_keys(coupling, retention)
     if not tasks:
         raise ConbotsError("no task to evaluate: pass --task NAME (e.g. --task fc --task wesl)")
     if episodes is not None and episodes < 1:
@@ -289,23 +334,32 @@ def evaluate_run(
     config = run_config(layout, manifest)
     resolved = [get_task(name) for name in dict.fromkeys(name.lower() for name in tasks)]
     teacher_spec = run_teacher_spec(layout, manifest, teacher)
-    resolve_teacher(teacher_spec)  # a corrupt teacher fails here, before any work starts
+    attached = resolve_teacher(teacher_spec)  # a corrupt teacher fails here, before any work starts
 
     noise_config = evaluation_noise(config.env.noise, noise, noise_level)
     all_settings = [
         EvaluationSettings(
             task=task.name,
             plugin=task.plugin,
-            coupling=coupling,  # type: ignore[arg-type]
+            coupling=key_coupling,  # type: ignore[arg-type]
+            teacher_view=view,  # type: ignore[arg-type]
             episodes=episodes or task.info.evaluation_size,
             noise=noise_config,
             seed=seed,
             options={**config.env.task_options.get(task.name, {}), **(task_options or {}).get(task.name, {})},
         )
         for task in resolved
+        for key_coupling, view in keys
     ]
+    checksum = str((manifest.get("teacher") or {}).get("checksum", ""))
     for settings in all_settings:
         open_evaluation(layout, settings, config.env.offset, force)
+        directory = layout.evaluation_dir(settings.task, settings.key)
+        with torch_threads(1):
+            ensure_references(
+                directory, get_task(settings.task), load_episodes(directory), attached, settings, checksum,
+                stiffness=config.env.coupling.resolve(), step_scale=config.env.step_scale,
+            )
 
     shas, missing = snapshot_checksums(layout, config)
     jobs, evaluated, skipped = plan_jobs(layout, manifest, config, all_settings, shas, teacher_spec, force)

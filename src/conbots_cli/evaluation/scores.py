@@ -15,6 +15,7 @@ import numpy as np
 from conbots_cli.errors import ConbotsError
 from conbots_cli.evaluation.episodes import EvaluationSettings, load_episodes
 from conbots_cli.evaluation.parts import read_part, write_part
+from conbots_cli.evaluation.references import read_references
 from conbots_cli.learners import snapshots
 from conbots_cli.learners.chains import iter_chains
 from conbots_cli.learners.config import LearnerRunConfig
@@ -33,7 +34,15 @@ SCORE_COLUMNS: tuple[str, ...] = (
 """Columns of ``scores.parquet`` / ``scores.csv``, one row per (learner, condition, unit, task,
 coupling, episode); ``seed`` is the learner's initialisation seed, ``steps`` the environment steps
 it had trained, ``distance`` the raw discrete Fréchet distance (board units, after the task's
-alignment), ``noise``/``noise_level`` the learner's view during evaluation."""
+alignment), ``noise``/``noise_level`` the learner's view during evaluation. ``coupling`` is the
+evaluation's key (:attr:`~conbots_cli.evaluation.episodes.EvaluationSettings.key`): ``teacher``
+(guided, as trained), ``none`` (retention: the learner alone) or ``none-hidden`` (retention with the
+teacher hidden from the learner's observation)."""
+
+REFERENCES_CSV = "references.csv"
+"""The run's reference lines, one row per (task, evaluation key, reference, episode)."""
+
+REFERENCE_COLUMNS: tuple[str, ...] = ("task", "coupling", "reference", "episode", "similarity", "distance")
 
 
 def assemble_scores(
@@ -43,20 +52,42 @@ def assemble_scores(
     ``scores.csv`` and one ``paths/<task>-<coupling>.npz`` per evaluation (:func:`gather_evaluation`).
     Returns the files written and the per-unit means."""
     columns: dict[str, list[Any]] = {name: [] for name in SCORE_COLUMNS}
+    reference_rows: list[dict[str, Any]] = []
     written: list[Path] = []
     directories = sorted(p for p in layout.evaluations_dir.glob("*") if (p / SETTINGS_FILE).is_file()) if layout.evaluations_dir.is_dir() else []
     for directory in directories:
-        written.append(gather_evaluation(layout, config, directory, columns))
+        written.append(gather_evaluation(layout, config, directory, columns, reference_rows))
     write_score_table(layout, columns)
     written[:0] = [layout.scores_parquet, layout.scores_csv]
+    if reference_rows:
+        written.insert(2, write_reference_table(layout.root / REFERENCES_CSV, reference_rows))
     return written, unit_means(columns)
 
 
-def gather_evaluation(layout: runs.RunLayout, config: LearnerRunConfig, directory: Path, columns: dict[str, list[Any]]) -> Path:
-    """Append the rows of one evaluation folder's current parts to ``columns`` and write its paths
-    file ``paths/<task>-<coupling>.npz`` (float64, NaN-padded ``paths`` ``(R, T_max, 2)`` with
-    ``learner``, ``condition``, ``unit``, ``episode`` and ``lengths`` per row, the ``targets``
-    ``(E, T_max, 2)`` and ``target_lengths``); returns that file."""
+def write_reference_table(path: Path, rows: Sequence[Mapping[str, Any]]) -> Path:
+    """Write the reference lines ``rows`` (:data:`REFERENCE_COLUMNS`) as CSV at ``path``."""
+    import pyarrow as pa  # see write_score_table
+    import pyarrow.csv as pa_csv
+
+    types = {"task": pa.string(), "coupling": pa.string(), "reference": pa.string(), "episode": pa.int32(),
+             "similarity": pa.float64(), "distance": pa.float64()}
+    table = pa.table({name: pa.array([row[name] for row in rows], type=types[name]) for name in REFERENCE_COLUMNS})
+    with atomic_path(path, suffix=".csv") as temporary:
+        pa_csv.write_csv(table, str(temporary))
+    return path
+
+
+def gather_evaluation(
+    layout: runs.RunLayout, config: LearnerRunConfig, directory: Path, columns: dict[str, list[Any]],
+    reference_rows: list[dict[str, Any]] | None = None,
+) -> Path:
+    """Append the rows of one evaluation folder's current parts to ``columns`` (and its reference
+    lines to ``reference_rows``) and write its paths file ``paths/<task>-<key>.npz`` (float64,
+    NaN-padded ``paths`` and ``teacher_paths`` ``(R, T_max, 2)`` with ``learner``, ``condition``,
+    ``unit``, ``episode`` and ``lengths`` per row, the ``targets`` ``(E, T_max, 2)`` and
+    ``target_lengths``); returns that file. ``teacher_paths`` is NaN for parts written before the
+    teacher's path was stored."""
+    reference_rows = [] if reference_rows is None else reference_rows
     try:
         recorded = json.loads((directory / SETTINGS_FILE).read_text(encoding="utf-8"))
         settings = EvaluationSettings.model_validate(recorded["settings"])
@@ -64,7 +95,9 @@ def gather_evaluation(layout: runs.RunLayout, config: LearnerRunConfig, director
         raise ConbotsError(f"{directory / SETTINGS_FILE}: unreadable; rerun conbots evaluate with --force") from None
     digest = settings.digest()
     targets = load_episodes(directory)
-    rows: dict[str, list[Any]] = {"learner": [], "condition": [], "unit": [], "episode": [], "lengths": [], "paths": []}
+    rows: dict[str, list[Any]] = {
+        "learner": [], "condition": [], "unit": [], "episode": [], "lengths": [], "paths": [], "teacher_paths": [],
+    }
     for learner, condition in iter_chains(config.learners, config.conditions):
         chain_seed = derive_seed(config.seed, learner, condition, 0, "init", config.paired_seeds)
         for unit in range(config.first_unit, config.units + 1):
@@ -72,7 +105,7 @@ def gather_evaluation(layout: runs.RunLayout, config: LearnerRunConfig, director
                 sha = snapshots.read_card(layout.snapshot_stem(learner, condition, unit))["weights"]["sha256"]
             except ConbotsError:
                 continue
-            part = read_part(layout.part_path(settings.task, settings.coupling, learner, condition, unit))
+            part = read_part(layout.part_path(settings.task, settings.key, learner, condition, unit))
             if part is None or str(part["snapshot_sha"]) != sha or str(part["settings_digest"]) != digest:
                 continue
             bounds = np.concatenate([[0], np.cumsum(part["lengths"])])
@@ -81,7 +114,7 @@ def gather_evaluation(layout: runs.RunLayout, config: LearnerRunConfig, director
                     "learner": learner, "seed": chain_seed, "condition": condition, "modality": config.modality_label,
                     "unit": unit, "steps": int(part["steps"]), "task": settings.task, "episode": episode,
                     "similarity": float(part["similarity"][episode]), "distance": float(part["distance"][episode]),
-                    "coupling": settings.coupling, "noise": settings.noise.kind,
+                    "coupling": settings.key, "noise": settings.noise.kind,
                     "noise_level": float(settings.noise.effective_level),
                 }
                 for name in SCORE_COLUMNS:
@@ -92,7 +125,18 @@ def gather_evaluation(layout: runs.RunLayout, config: LearnerRunConfig, director
                 rows["episode"].append(episode)
                 rows["lengths"].append(int(part["lengths"][episode]))
                 rows["paths"].append(part["points"][bounds[episode] : bounds[episode + 1]])
-    destination = layout.paths_dir / f"{settings.task}-{settings.coupling}.npz"
+                teacher_points = part.get("teacher_points")
+                rows["teacher_paths"].append(
+                    None if teacher_points is None else teacher_points[bounds[episode] : bounds[episode + 1]]
+                )
+    references = read_references(directory)
+    if references is not None:
+        for name, (similarity, distance) in references.items():
+            for episode in range(len(similarity)):
+                reference_rows.append({"task": settings.task, "coupling": settings.key, "reference": name,
+                                       "episode": episode, "similarity": float(similarity[episode]),
+                                       "distance": float(distance[episode])})
+    destination = layout.paths_dir / f"{settings.task}-{settings.key}.npz"
     write_part(destination, paths_arrays(rows, targets.episodes))
     return destination
 
@@ -103,6 +147,10 @@ def paths_arrays(rows: Mapping[str, list[Any]], targets: Sequence[np.ndarray]) -
     padded = np.full((len(rows["paths"]), width, 2), np.nan)
     for index, path in enumerate(rows["paths"]):
         padded[index, : len(path)] = path
+    teacher_padded = np.full((len(rows["paths"]), width, 2), np.nan)
+    for index, path in enumerate(rows.get("teacher_paths", [])):
+        if path is not None:
+            teacher_padded[index, : len(path)] = path
     target_array = np.full((len(targets), width, 2), np.nan)
     for index, target in enumerate(targets):
         target_array[index, : len(target)] = target
@@ -113,6 +161,7 @@ def paths_arrays(rows: Mapping[str, list[Any]], targets: Sequence[np.ndarray]) -
         "episode": np.asarray(rows["episode"], dtype=np.int64),
         "lengths": np.asarray(rows["lengths"], dtype=np.int64),
         "paths": padded,
+        "teacher_paths": teacher_padded,
         "targets": target_array,
         "target_lengths": np.asarray([len(t) for t in targets], dtype=np.int64),
     }
@@ -152,4 +201,4 @@ def unit_means(columns: Mapping[str, Sequence[Any]]) -> dict[tuple[str, str, str
     return {key: (s / n, d / n, len(learners)) for key, (s, d, n, learners) in sorted(sums.items())}
 
 
-__all__ = ["SCORE_COLUMNS", "SETTINGS_FILE", "assemble_scores", "gather_evaluation", "paths_arrays", "unit_means", "write_score_table"]
+__all__ = ["REFERENCES_CSV", "REFERENCE_COLUMNS", "SCORE_COLUMNS", "SETTINGS_FILE", "write_reference_table", "assemble_scores", "gather_evaluation", "paths_arrays", "unit_means", "write_score_table"]

@@ -1,0 +1,176 @@
+"""Guided and retention evaluation of every snapshot, the teacher-hidden variant, the stored
+teacher paths and the reference lines."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pyarrow.csv as pa_csv
+import pyarrow.parquet as pq
+import pytest
+from pydantic import ValidationError
+
+from conbots_cli.board import physics
+from conbots_cli.board.config import NoiseConfig
+from conbots_cli.errors import ConbotsError
+from conbots_cli.evaluation.episodes import EvaluationSettings, evaluation_keys, evaluation_set
+from conbots_cli.evaluation.references import compute_references, read_references
+from conbots_cli.evaluation.rollout import rollout_pair
+from conbots_cli.evaluation.run_evaluation import evaluate_run
+from conbots_cli.learners.config import LearnerRunConfig
+from conbots_cli.learners.training import train_run
+from conbots_cli.runtime.runs import RunLayout
+from conbots_cli.tasks import get_task
+from conbots_cli.teachers import OracleTeacher
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory) -> Path:
+    """2 learners × 2 conditions × 1 unit of 100 steps (+ unit 0), oracle teacher."""
+    root = tmp_path_factory.mktemp("retention") / "run"
+    train_run(root, LearnerRunConfig(learners=2, units=1, steps_per_unit=100))
+    return root
+
+
+@pytest.fixture()
+def run(trained, tmp_path) -> Path:
+    destination = tmp_path / "run"
+    shutil.copytree(trained, destination)
+    return destination
+
+
+def _scores(run: Path) -> dict[tuple, tuple[float, float]]:
+    table = pq.read_table(run / "scores.parquet").to_pydict()
+    return {
+        (table["coupling"][i], table["learner"][i], table["condition"][i], table["unit"][i], table["episode"][i]):
+        (table["similarity"][i], table["distance"][i])
+        for i in range(len(table["learner"]))
+    }
+
+
+def test_both_by_default_alone_shared_connected_differs(run):
+    summary = evaluate_run(run, ["fc"], episodes=3)
+    assert summary.evaluated == 2 * 2 * 2 * 2  # learners × conditions × units (0, 1) × (guided, retention)
+    scores = _scores(run)
+    alone = [k[1:] for k in scores if k[0] == "teacher" and k[2] == "alone"]
+    connected = [k[1:] for k in scores if k[0] == "teacher" and k[2] == "connected"]
+    assert len(alone) == len(connected) == 2 * 2 * 3
+    assert all(scores[("teacher", *k)] == scores[("none", *k)] for k in alone)
+    assert any(scores[("teacher", *k)] != scores[("none", *k)] for k in connected)
+    layout = RunLayout(run)
+    guided = np.load(layout.part_path("fc", "teacher", 0, "alone", 1))
+    retention = np.load(layout.part_path("fc", "none", 0, "alone", 1))
+    np.testing.assert_array_equal(guided["points"], retention["points"])
+    assert str(guided["settings_digest"]) != str(retention["settings_digest"])  # each part is current for its own
+
+
+def test_teacher_paths_are_stored_beside_the_learners(run):
+    evaluate_run(run, ["fc"], episodes=2)
+    with np.load(run / "paths" / "fc-none.npz") as data:
+        assert data["teacher_paths"].shape == data["paths"].shape
+        finite = ~np.isnan(data["paths"][..., 0])
+        assert np.isfinite(data["teacher_paths"][finite]).all()
+        assert not np.array_equal(data["teacher_paths"][finite], data["paths"][finite])
+        # the oracle teacher sees the true target: its path is the same whatever learner is beside it when uncoupled
+        rows = [i for i in range(len(data["learner"])) if data["episode"][i] == 0]
+        np.testing.assert_array_equal(data["teacher_paths"][rows[0]], data["teacher_paths"][rows[-1]])
+
+
+def test_reference_lines_are_stored_and_deterministic(run):
+    evaluate_run(run, ["fc"], episodes=3)
+    table = pa_csv.read_csv(run / "references.csv").to_pydict()
+    assert set(table["reference"]) == {"motionless", "heuristic", "teacher"}
+    assert set(table["coupling"]) == {"teacher", "none"}
+    assert len(table["episode"]) == 3 * 3 * 2
+    layout = RunLayout(run)
+    stored = read_references(layout.evaluation_dir("fc", "none"))
+    again = read_references(layout.evaluation_dir("fc", "teacher"))
+    assert stored is not None and again is not None
+    for name in stored:  # the references do not depend on the evaluation's coupling
+        np.testing.assert_array_equal(stored[name][0], again[name][0])
+    data = np.load(layout.evaluation_dir("fc", "none") / "references.npz")
+    assert np.all(data["motionless_points"] == 30.0)  # never acts: stays at the centre
+    task = get_task("fc")
+    lengths = data["lengths"]
+    first = data["motionless_points"][: lengths[0]]
+    with np.load(run / "paths" / "fc-none.npz") as paths:
+        target = paths["targets"][0][: paths["target_lengths"][0]]
+    assert task.score(first, target).distance == pytest.approx(stored["motionless"][1][0])
+    # the heuristic follower and the oracle teacher track the target far better than standing still
+    assert stored["heuristic"][1].mean() < stored["motionless"][1].mean()
+    assert stored["teacher"][1].mean() < stored["motionless"][1].mean()
+
+
+def test_compute_references_is_seeded():
+    task = get_task("fc")
+    settings = EvaluationSettings(task="fc", plugin=task.plugin, coupling="none", episodes=2,
+                                  noise=NoiseConfig(kind="normal", level=16.0), seed=3)
+    evaluation = evaluation_set(task, settings, "0")
+    board = {"stiffness": physics.resolve_stiffness("LH"), "step_scale": 1.0}
+    one = compute_references(task, evaluation, OracleTeacher(), settings, **board)
+    two = compute_references(task, evaluation, OracleTeacher(), settings, **board)
+    for key in one:
+        np.testing.assert_array_equal(one[key], two[key])
+    other = settings.model_copy(update={"seed": 4})
+    three = compute_references(task, evaluation, OracleTeacher(), other, **board)
+    assert not np.array_equal(one["heuristic_points"], three["heuristic_points"])  # its force draws follow the seed
+
+
+class _Spy:
+    """A batch policy of one that records what it sees and moves right."""
+
+    count = 1
+
+    def __init__(self) -> None:
+        self.seen: list[np.ndarray] = []
+
+    def act(self, observations):
+        self.seen.append(np.asarray(observations).copy())
+        return np.tile([1.0, 0.0], (*np.shape(observations)[:-1], 1))
+
+
+def test_teacher_hidden_puts_the_learner_in_the_teacher_slots():
+    episodes = np.tile(np.column_stack([np.linspace(30, 50, 6), np.full(6, 40.0)])[None], (2, 1, 1))
+    offsets = np.zeros_like(episodes)
+    spy = _Spy()
+    learner, teacher = rollout_pair(spy, OracleTeacher(), episodes, offsets, stiffness=physics.resolve_stiffness("LH"), connected=False,
+                                    teacher_view="hidden")
+    for seen in spy.seen:
+        np.testing.assert_array_equal(seen[..., 0:2], seen[..., 2:4])
+    visible = _Spy()
+    learner_v, teacher_v = rollout_pair(visible, OracleTeacher(), episodes, offsets, stiffness=physics.resolve_stiffness("LH"),
+                                        connected=False)
+    assert any(not np.array_equal(s[..., 0:2], s[..., 2:4]) for s in visible.seen)
+    np.testing.assert_array_equal(teacher, teacher_v)  # the teacher itself moves the same
+    np.testing.assert_array_equal(learner, learner_v)  # the spy ignores its view
+    with pytest.raises(ValueError, match="teacher_view"):
+        rollout_pair(spy, OracleTeacher(), episodes, offsets, stiffness=physics.resolve_stiffness("LH"), connected=False, teacher_view="x")
+
+
+def test_teacher_hidden_evaluation_is_recorded(run):
+    evaluate_run(run, ["fc"], episodes=2, coupling="none", retention="teacher-hidden")
+    layout = RunLayout(run)
+    recorded = json.loads((layout.evaluation_dir("fc", "none-hidden") / "settings.json").read_text())
+    assert recorded["settings"]["teacher_view"] == "hidden" and recorded["settings"]["coupling"] == "none"
+    assert set(pq.read_table(run / "scores.parquet").to_pydict()["coupling"]) == {"none-hidden"}
+
+
+def test_settings_digest_unchanged_for_the_default_view_and_bad_choices_refused():
+    task = get_task("fc")
+    settings = EvaluationSettings(task="fc", plugin=task.plugin, episodes=2, noise=NoiseConfig(kind="normal", level=16.0))
+    assert "teacher_view" not in settings.model_dump(mode="json")
+    assert settings.key == "teacher"
+    hidden = settings.model_copy(update={"coupling": "none", "teacher_view": "hidden"})
+    assert hidden.key == "none-hidden" and hidden.digest() != settings.digest()
+    with pytest.raises(ValidationError, match="retention variant"):
+        EvaluationSettings(task="fc", plugin=task.plugin, episodes=2, coupling="teacher", teacher_view="hidden",
+                           noise=NoiseConfig(kind="normal", level=16.0))
+    assert evaluation_keys("both") == [("teacher", "visible"), ("none", "visible")]
+    assert evaluation_keys("both", "teacher-hidden") == [("teacher", "visible"), ("none", "hidden")]
+    with pytest.raises(ConbotsError, match="--retention"):
+        evaluation_keys("both", "blind")
+    with pytest.raises(ConbotsError, match="--coupling"):
+        evaluation_keys("spring")
