@@ -14,6 +14,8 @@ from scipy import integrate
 from scipy import stats as sps
 
 from conbots_cli.analysis import stats as st
+from conbots_cli.analysis.results import TestResult
+from conbots_cli.analysis.ttest import compare, tukey_filter
 from conbots_cli.analysis.hypotheses import hypotheses_report
 from conbots_cli.errors import ConbotsError
 
@@ -35,7 +37,7 @@ ALONE = np.array(
 )
 
 
-def _assert_matches_scipy(res: st.TestResult, c: Any, a: Any, *, equal_var: bool) -> None:
+def _assert_matches_scipy(res: TestResult, c: Any, a: Any, *, equal_var: bool) -> None:
     with warnings.catch_warnings():  # scipy warns on (nearly) constant groups
         warnings.simplefilter("ignore", RuntimeWarning)
         ref = sps.ttest_ind(c, a, equal_var=equal_var)
@@ -55,7 +57,7 @@ def _assert_matches_scipy(res: st.TestResult, c: Any, a: Any, *, equal_var: bool
 
 def test_welch_by_hand_and_against_scipy() -> None:
     c, a = [1.0, 2.0, 3.0, 4.0], [0.0, 1.0, 2.0]
-    res = st.compare(c, a, hypothesis="X")
+    res = compare(c, a, hypothesis="X")
     # mean 2.5 vs 1, var 5/3 vs 1; se² = (5/3)/4 + 1/3 = 3/4
     assert res.mean_diff == pytest.approx(1.5)
     assert res.statistic == pytest.approx(1.5 / math.sqrt(0.75))
@@ -69,7 +71,7 @@ def test_welch_by_hand_and_against_scipy() -> None:
 
 def test_student_against_scipy_and_pooled_df() -> None:
     c, a = [1.0, 2.0, 3.0, 4.0], [0.0, 1.0, 2.0]
-    res = st.compare(c, a, hypothesis="X", equal_var=True)
+    res = compare(c, a, hypothesis="X", equal_var=True)
     assert res.test == "Student's t-test"
     assert res.df == 5.0
     _assert_matches_scipy(res, c, a, equal_var=True)
@@ -82,15 +84,15 @@ def test_student_against_scipy_and_pooled_df() -> None:
 def test_cohens_d_by_hand_same_for_both_tests() -> None:
     c, a = [1.0, 2.0, 3.0, 4.0], [0.0, 1.0, 2.0]
     d = 1.5 / math.sqrt(1.4)
-    assert st.compare(c, a, hypothesis="X").cohens_d == pytest.approx(d)
-    assert st.compare(c, a, hypothesis="X", equal_var=True).cohens_d == pytest.approx(d)
+    assert compare(c, a, hypothesis="X").cohens_d == pytest.approx(d)
+    assert compare(c, a, hypothesis="X", equal_var=True).cohens_d == pytest.approx(d)
     # sign: connected minus not connected
-    assert st.compare(a, c, hypothesis="X").cohens_d == pytest.approx(-d)
+    assert compare(a, c, hypothesis="X").cohens_d == pytest.approx(-d)
 
 
 def test_descriptives_and_confidence_level() -> None:
     c, a = [1.0, 2.0, 10.0], [0.0, 1.0, 2.0, 3.0]
-    res = st.compare(c, a, hypothesis="X", confidence=0.9)
+    res = compare(c, a, hypothesis="X", confidence=0.9)
     assert (res.mean_conn, res.median_conn) == pytest.approx((13 / 3, 2.0))
     assert (res.mean_alone, res.median_alone) == pytest.approx((1.5, 1.5))
     assert res.sd_conn == pytest.approx(np.std(c, ddof=1))
@@ -102,12 +104,12 @@ def test_descriptives_and_confidence_level() -> None:
 
 def test_one_sided_less() -> None:
     c, a = [1.0, 2.0, 3.0], [3.0, 4.0, 6.0]
-    res = st.compare(c, a, hypothesis="X", alternative="less")
+    res = compare(c, a, hypothesis="X", alternative="less")
     assert res.statistic < 0
     _assert_matches_scipy(res, c, a, equal_var=False)
     assert res.p_one_sided == pytest.approx(res.p_value / 2)
     # in the other direction the one-sided p is large
-    assert st.compare(c, a, hypothesis="X").p_one_sided == pytest.approx(1 - res.p_value / 2)
+    assert compare(c, a, hypothesis="X").p_one_sided == pytest.approx(1 - res.p_value / 2)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -116,27 +118,27 @@ def test_one_sided_less() -> None:
 
 def test_tukey_fences_by_hand() -> None:
     # Q1 = 2, Q3 = 4 (linear interpolation), IQR = 2, fences [-1, 7]
-    kept, dropped = st.tukey_filter([1.0, 2.0, 3.0, 4.0, 100.0])
+    kept, dropped = tukey_filter([1.0, 2.0, 3.0, 4.0, 100.0])
     assert dropped == 1 and kept.tolist() == [1.0, 2.0, 3.0, 4.0]
-    kept, dropped = st.tukey_filter([1.0, 2.0, 3.0, 4.0, 7.0])  # 7 is on the fence: kept
+    kept, dropped = tukey_filter([1.0, 2.0, 3.0, 4.0, 7.0])  # 7 is on the fence: kept
     assert dropped == 0 and kept.tolist() == [1.0, 2.0, 3.0, 4.0, 7.0]
-    kept, dropped = st.tukey_filter([-5.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0])
+    kept, dropped = tukey_filter([-5.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0])
     # Q1 = 1.75, Q3 = 5.25, IQR = 3.5, lower fence -3.5: -5 dropped
     assert dropped == 1 and kept.tolist() == [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]
     # constant group with one deviant: IQR 0, the deviant is dropped
-    kept, dropped = st.tukey_filter([1.0, 1.0, 1.0, 1.0, 5.0])
+    kept, dropped = tukey_filter([1.0, 1.0, 1.0, 1.0, 5.0])
     assert dropped == 1 and kept.tolist() == [1.0] * 4
 
 
 def test_compare_with_tukey_tests_filtered_samples() -> None:
     c = [1.0, 2.0, 3.0, 4.0, 100.0]
     a = [0.0, 1.0, 2.0, 1.5]
-    res = st.compare(c, a, hypothesis="X", outliers="tukey")
+    res = compare(c, a, hypothesis="X", outliers="tukey")
     assert res.outliers == "tukey"
     assert (res.n_dropped_conn, res.n_dropped_alone) == (1, 0)
     assert res.mean_conn == pytest.approx(2.5)
     _assert_matches_scipy(res, [1.0, 2.0, 3.0, 4.0], a, equal_var=False)
-    plain = st.compare(c, a, hypothesis="X")
+    plain = compare(c, a, hypothesis="X")
     assert plain.outliers == "none" and plain.n_dropped_conn == 0 and plain.n_conn == 5
 
 
@@ -293,7 +295,7 @@ def test_both_constant_equal_is_nan_whatever_scipy_does() -> None:
     # floats (nan in some versions, a spurious finite t in others); ours must not.
     assert math.isnan(float(ref.statistic)) or math.isfinite(float(ref.statistic))
     for equal_var in (False, True):
-        res = st.compare(c, a, hypothesis="X", equal_var=equal_var)
+        res = compare(c, a, hypothesis="X", equal_var=equal_var)
         assert math.isnan(res.statistic) and math.isnan(res.p_value)
         assert math.isnan(res.p_one_sided) and math.isnan(res.cohens_d)
         assert math.isnan(res.ci_low) and math.isnan(res.ci_high)
@@ -302,21 +304,21 @@ def test_both_constant_equal_is_nan_whatever_scipy_does() -> None:
 
 
 def test_both_constant_different_is_complete_separation() -> None:
-    res = st.compare([0.2] * 4, [0.5] * 3, hypothesis="X")
+    res = compare([0.2] * 4, [0.5] * 3, hypothesis="X")
     assert res.statistic == -math.inf and res.p_value == 0.0
     assert res.p_one_sided == 1.0  # direction "greater": connected is not better
     assert res.cohens_d == -math.inf
     assert (res.ci_low, res.ci_high) == pytest.approx((-0.3, -0.3))
     assert math.isnan(res.df)
-    assert st.compare([0.2] * 4, [0.5] * 3, hypothesis="X", equal_var=True).df == 5.0
-    res = st.compare([0.2] * 4, [0.5] * 3, hypothesis="X", alternative="less")
+    assert compare([0.2] * 4, [0.5] * 3, hypothesis="X", equal_var=True).df == 5.0
+    res = compare([0.2] * 4, [0.5] * 3, hypothesis="X", alternative="less")
     assert res.p_one_sided == 0.0
     assert res.to_dict()["statistic"] == "-inf"
 
 
 def test_one_constant_group_matches_scipy_with_note() -> None:
     c, a = [0.5, 0.5, 0.5], [0.1, 0.2, 0.4]
-    res = st.compare(c, a, hypothesis="X")
+    res = compare(c, a, hypothesis="X")
     _assert_matches_scipy(res, c, a, equal_var=False)
     assert res.sd_conn == 0.0
     assert any("connected group is constant" in n for n in res.notes)
@@ -410,12 +412,12 @@ def test_report_nan_fields_are_strings() -> None:
 
 
 def test_summary_in_paper_style() -> None:
-    res = st.compare([1.0, 2.0, 3.0, 4.0], [0.0, 1.0, 2.0], hypothesis="H2")
+    res = compare([1.0, 2.0, 3.0, 4.0], [0.0, 1.0, 2.0], hypothesis="H2")
     line = res.summary()
     assert line.startswith(f"H2: t=1.73, μ+=2.500, μ−=1.000, p={res.p_value:.3g} (Welch's t-test")
     assert "\n" not in line
     assert "[" not in line  # no notes
-    nan_line = st.compare([1.0], [2.0], hypothesis="H1", unit=4).summary()
+    nan_line = compare([1.0], [2.0], hypothesis="H1", unit=4).summary()
     assert nan_line.startswith("H1 unit 4: t=nan, μ+=1.000, μ−=2.000, p=nan")
     assert "at least 2 values" in nan_line
 

@@ -14,7 +14,7 @@ from conbots_cli.cli import main
 from conbots_cli.errors import ConbotsError
 from conbots_cli.experiments import reproduce
 from conbots_cli.experiments.robustness import RobustnessConfig, run_sweep
-from conbots_cli.learners.training import LearnerRunConfig
+from conbots_cli.learners.config import LearnerRunConfig
 from conbots_cli.runtime import runs
 from conbots_cli.runtime.executors import SerialExecutor
 

@@ -13,16 +13,10 @@ from conbots_cli.board import physics
 from conbots_cli.cli import main
 from conbots_cli.errors import ConbotsError
 from conbots_cli.data.expert import ExpertDataset, card_path, load_expert_dataset, save_expert_dataset
-from conbots_cli.data.recordings import (
-    Calibration,
-    expert_transitions,
-    import_recording,
-    read_recording,
-    resample,
-    split_trials,
-    to_board,
-    write_recording,
-)
+from conbots_cli.data.board_mapping import Calibration, expert_transitions, to_board
+from conbots_cli.data.import_writer import import_recording
+from conbots_cli.data.recording_format import read_recording, write_recording
+from conbots_cli.data.trials import resample, split_trials
 
 HEADER = "session,trial,time,teacher_x,teacher_y,learner_x,learner_y,target_x,target_y,modality,teacher_subject,learner_subject"
 

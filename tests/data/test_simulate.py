@@ -13,7 +13,8 @@ from conbots_cli.tasks import fc_cursor
 from conbots_cli.cli import main
 from conbots_cli.errors import ConbotsError
 from conbots_cli.data.expert import load_expert_dataset
-from conbots_cli.data.recordings import REQUIRED_COLUMNS, RecordingTable, read_recording, split_trials
+from conbots_cli.data.recording_format import REQUIRED_COLUMNS, RecordingTable, read_recording
+from conbots_cli.data.trials import split_trials
 from conbots_cli.data.simulate import (
     DEFAULT_MODEL,
     SAMPLES_PER_TRIAL,

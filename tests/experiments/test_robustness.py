@@ -195,7 +195,7 @@ def test_a_cell_is_learner_i_of_train_learner_then_evaluate(tmp_path: Path) -> N
     """A cell gives bit for bit what ``train-learner`` + ``evaluate`` give for the same seeds."""
     import pyarrow.parquet as pq
 
-    from conbots_cli.evaluation.evaluate import evaluate_run
+    from conbots_cli.evaluation.run_evaluation import evaluate_run
     from conbots_cli.learners.training import train_run
 
     config = tiny(levels=[6], tasks=["fc"], episodes={"fc": 3}, steps_per_unit=30)
@@ -313,7 +313,7 @@ def test_outputs_have_the_papers_table_form(tmp_path: Path) -> None:
     # the tidy per-episode table: the schema of conbots evaluate plus the setting
     import pyarrow.parquet as pq
 
-    from conbots_cli.evaluation.evaluate import SCORE_COLUMNS
+    from conbots_cli.evaluation.scores import SCORE_COLUMNS
 
     scores = pq.read_table(tmp_path / "out" / "scores.parquet")
     assert tuple(scores.column_names) == SCORE_COLUMNS

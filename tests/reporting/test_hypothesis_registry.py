@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conbots_cli.analysis import stats
+from conbots_cli.analysis.results import TestResult
+from conbots_cli.analysis.ttest import compare
 from conbots_cli.analysis.hypotheses import (
     BUILTINS,
     Hypothesis,
@@ -30,8 +31,8 @@ class LastUnit:
     convention = "last-unit scores, better = higher"
     per_unit = False
 
-    def run(self, conn, alone, options: HypothesisOptions) -> stats.TestResult:
-        return stats.compare(conn[:, -1], alone[:, -1], hypothesis="H5", **options.test_kwargs())
+    def run(self, conn, alone, options: HypothesisOptions) -> TestResult:
+        return compare(conn[:, -1], alone[:, -1], hypothesis="H5", **options.test_kwargs())
 
     def value_text(self, options: HypothesisOptions) -> str:
         return "similarity at the last unit"
@@ -65,7 +66,7 @@ def test_a_toy_hypothesis_is_in_the_analysis_output():
     options = HypothesisOptions(threshold=0.75, convergence_unit=1)
     result = run_hypotheses(CONN, ALONE, options, task="fc", registry=toy_registry())
     assert list(result.results) == ["H1", "H2", "H3", "H4", "H5"]
-    expected = stats.compare(CONN[:, -1], ALONE[:, -1], hypothesis="H5")
+    expected = compare(CONN[:, -1], ALONE[:, -1], hypothesis="H5")
     assert result.results["H5"] == expected
     data = result.to_json()
     assert data["H5"] == expected.to_dict() and data["conventions"]["H5"] == LastUnit.convention

@@ -25,11 +25,13 @@ from conbots_cli.reporting.task_figure import figure_input
 from conbots_cli.runtime.jsonsafe import json_ready
 from conbots_cli.runtime.text import format_p
 from conbots_cli.analysis import stats
+from conbots_cli.analysis.ttest import compare
 from conbots_cli.cli import main
 from conbots_cli.runtime.config import build_config
 from conbots_cli.errors import ConbotsError
-from conbots_cli.evaluation.evaluate import evaluate_run
-from conbots_cli.learners.training import LearnerRunConfig, train_run
+from conbots_cli.evaluation.run_evaluation import evaluate_run
+from conbots_cli.learners.config import LearnerRunConfig
+from conbots_cli.learners.training import train_run
 
 LEARNERS, UNITS, STEPS, EPISODES = 3, 3, 150, 6
 FIGURES = ("learning-curves-fc.png", "learning-curves-wesl.png", "wesl.png")
@@ -278,7 +280,7 @@ def test_robustness_section_values(tmp_path: Path):
     md = report.render_markdown(blocks, tmp_path)
     assert "| 4 | normal | 4 | 0.510 | 0.810 | 0.300 |" in md
     conn, alone = [0.8005, 0.8105, 0.8205], [0.5005, 0.5105, 0.5205]
-    p = stats.compare(conn, alone, hypothesis="robustness").p_value
+    p = compare(conn, alone, hypothesis="robustness").p_value
     assert f"| 4 | normal | 4 | 0.510 | 0.810 | 0.300 | {format_p(p)} | 3 / 3 | 0.62 | 0.91 |" in md
     assert "paper: mean 0.258, SD 0.050" in md
     assert report.robustness_section(tmp_path / "absent") is None

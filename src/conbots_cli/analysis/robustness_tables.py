@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from conbots_cli.analysis.paper_numbers import ROBUSTNESS_SUMMARY, ROBUSTNESS_TABLES, SCALE_NOTE
-from conbots_cli.analysis.stats import compare
+from conbots_cli.analysis.ttest import compare
 
 RELATIVE_FLOOR = 0.01
 """The relative improvement is left out (nan) when the not connected mean is below this: on the
@@ -66,7 +66,7 @@ class Row:
     relative_improvement_pct: float
     p_value: float
     """Two-sided t-test (Welch's unless asked otherwise) of the per-learner scores
-    (:func:`conbots_cli.analysis.stats.compare`); nan with fewer than 2 learners in a condition."""
+    (:func:`conbots_cli.analysis.ttest.compare`); nan with fewer than 2 learners in a condition."""
 
 
 ROW_FIELDS: tuple[str, ...] = tuple(Row.__dataclass_fields__)

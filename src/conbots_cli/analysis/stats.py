@@ -81,44 +81,24 @@ from scipy import stats as sps
 from conbots_cli.analysis.results import H4Result, TestResult, Trend
 from conbots_cli.analysis.ttest import (
     DEFAULT_CONFIDENCE,
-    OUTLIER_RULES,
-    TUKEY_K,
-    Alternative,
     OutlierRule,
     StatsInputError,
-    check_outliers,
     check_pair,
     compare,
     is_constant,
     scores_matrix,
-    ttest_name,
-    tukey_filter,
 )
 
 REPORT_FORMAT: str = "conbots.hypotheses/1"
 
 __all__ = [
-    "Alternative",
-    "DEFAULT_CONFIDENCE",
-    "H4Result",
-    "OUTLIER_RULES",
-    "OutlierRule",
     "REPORT_FORMAT",
-    "StatsInputError",
-    "TUKEY_K",
-    "TestResult",
-    "Trend",
-    "check_outliers",
-    "check_pair",
-    "compare",
     "first_crossing",
     "h1_per_unit",
     "h2_auc",
     "h3_first_crossing",
     "h4_variability",
     "learner_auc",
-    "ttest_name",
-    "tukey_filter",
     "unit_sd",
 ]
 

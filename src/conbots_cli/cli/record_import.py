@@ -73,7 +73,9 @@ def record_import(
     no_teacher: bool = typer.Option(False, "--no-teacher", help="sax only: do not import the archive's policy."),
 ) -> None:
     """Import recordings (or a published archive) into expert datasets for GAIL."""
-    from conbots_cli.data.recordings import Calibration, detect_format, import_recording
+    from conbots_cli.data.board_mapping import Calibration
+    from conbots_cli.data.import_writer import import_recording
+    from conbots_cli.data.recording_format import detect_format
 
     kind = detect_format(file, fmt)
     arguments = {
@@ -150,7 +152,7 @@ def record_simulate(
     ),
 ) -> None:
     """Write a synthetic recording of simulated human pairs (labelled synthetic)."""
-    from conbots_cli.data.recordings import detect_format
+    from conbots_cli.data.recording_format import detect_format
     from conbots_cli.data.simulate import (
         archive_summaries,
         comparison_rows,

@@ -38,7 +38,7 @@ def _expert_from_recordings(recordings: Path, out: Path, modality: str | None) -
     resumed run sees the very same expert file (a fresh ``.npz`` has new zip timestamps, hence a
     new checksum).
     """
-    from conbots_cli.data.recordings import dataset_file_name, import_recording
+    from conbots_cli.data.import_writer import dataset_file_name, import_recording
 
     if not recordings.is_file():
         raise ConbotsError(f"recordings {recordings}: not found")

@@ -1,5 +1,5 @@
 """The recording file format: its columns, reading and validating a CSV/Parquet recording into
-columns, and writing one (see :mod:`conbots_cli.data.recordings` and ``docs/recordings.md``)."""
+columns, and writing one (see :mod:`conbots_cli.data` and ``docs/recordings.md``)."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """Simulated human teacher–learner pairs: the project's embedded default recordings.
 
 Real recordings of human pairs are not redistributable with the project, so this module writes
-*synthetic* recordings in the recording format (:mod:`conbots_cli.data.recordings`), in board units
+*synthetic* recordings in the recording format (:mod:`conbots_cli.data.recording_format`), in board units
 (identity calibration), labelled ``synthetic = true``. They let every later stage run on a fresh
 machine; they are no substitute for human data.
 
@@ -50,13 +50,9 @@ from conbots_cli.board import physics
 from conbots_cli.tasks import fc_cursor
 from conbots_cli.errors import ConbotsError
 from conbots_cli.data.sax import load_archive_expert_dataset, modality_from_name
-from conbots_cli.data.recordings import (
-    Calibration,
-    RecordingTable,
-    build_expert_datasets,
-    split_trials,
-    write_recording,
-)
+from conbots_cli.data.board_mapping import Calibration, build_expert_datasets
+from conbots_cli.data.recording_format import RecordingTable, write_recording
+from conbots_cli.data.trials import split_trials
 
 FloatArray = NDArray[np.float64]
 
@@ -255,7 +251,7 @@ def simulate_recordings(
     """Simulate ``pairs`` pairs, each doing ``trials_per_modality`` trials per modality.
 
     Returns the recording's columns (one entry per column name, arrays of ``rows``): the format
-    of :mod:`conbots_cli.data.recordings`, board units, ``synthetic`` true. Each trial has 251 samples
+    of :mod:`conbots_cli.data.recording_format`, board units, ``synthetic`` true. Each trial has 251 samples
     (30 s at 0.12 s); ``pairs · trials_per_modality · len(modalities)`` trials in all.
     """
     if pairs < 1:

@@ -16,9 +16,6 @@ made with another config unless ``--force``), lists the unfinished chains
 With ``paired_seeds`` (the default) learner i starts from the same initial network and draws the
 same per-unit seeds in both conditions, a paired design like the paper's "10 learners (seeds) per
 condition". ``paired_seeds = false`` derives them per condition.
-
-The names other stages used from this module before the split (``A2CConfig``, ``build_model``,
-``train_unit``, ``derive_seed``, …) are still importable from it.
 """
 
 from __future__ import annotations
@@ -28,11 +25,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from conbots_cli.learners.a2c import A2CConfig, build_model, train_unit
-from conbots_cli.learners.chains import ChainJob, ChainResult, ChainWork, chain_work, make_env, train_chain
+from conbots_cli.learners.chains import ChainJob, chain_work, train_chain
 from conbots_cli.learners.config import LearnerRunConfig
-from conbots_cli.learners.seeds import chain_seeds, derive_seed, seeded_generators, torch_threads
-from conbots_cli.learners.units import UnitPlan, training_episode_length, unit_plan
+from conbots_cli.learners.seeds import chain_seeds
+from conbots_cli.learners.units import training_episode_length, unit_plan
 from conbots_cli.runtime import runs
 from conbots_cli.runtime.executors import Executor, run_ordered
 from conbots_cli.runtime.versions import entry_point_version, package_versions
@@ -143,24 +139,4 @@ def train_run(
     return TrainSummary(layout.root, total, total - pending, trained, seconds, notes)
 
 
-__all__ = [
-    "A2CConfig",
-    "ChainJob",
-    "ChainResult",
-    "ChainWork",
-    "LearnerRunConfig",
-    "TrainSummary",
-    "UnitPlan",
-    "build_manifest",
-    "build_model",
-    "chain_seeds",
-    "derive_seed",
-    "make_env",
-    "seeded_generators",
-    "teacher_identity",
-    "torch_threads",
-    "train_chain",
-    "train_run",
-    "train_unit",
-    "unit_plan",
-]
+__all__ = ["TrainSummary", "build_manifest", "teacher_identity", "train_run"]

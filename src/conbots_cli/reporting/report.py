@@ -36,7 +36,7 @@ from typing import Any
 
 from conbots_cli.analysis import paper_numbers
 from conbots_cli.analysis.hypotheses import HypothesisRegistry, get_hypotheses
-from conbots_cli.analysis.stats import OUTLIER_RULES, ttest_name
+from conbots_cli.analysis.ttest import OUTLIER_RULES, ttest_name
 from conbots_cli.errors import ConbotsError
 from conbots_cli.reporting.document import Block, Bullets, Code, Heading, Image, Para, Table
 from conbots_cli.reporting.render import render_html, render_markdown

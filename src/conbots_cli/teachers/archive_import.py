@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from conbots_cli.board import physics
-from conbots_cli.data.recordings import ImportResult, write_import
+from conbots_cli.data.import_writer import ImportResult, write_import
 from conbots_cli.data.sax import load_archive_expert_dataset
 from conbots_cli.runtime.io import sha256_file
 from conbots_cli.teachers.archive import load_archive_teacher
@@ -30,7 +30,7 @@ def import_archive(
     (:func:`conbots_cli.teachers.files.save_teacher`; the demonstrations are read by
     :func:`conbots_cli.data.sax.load_archive_expert_dataset`), and ``manifest.json`` last.
 
-    Returns a :class:`conbots_cli.data.recordings.ImportResult`.
+    Returns a :class:`conbots_cli.data.import_writer.ImportResult`.
     """
     path = Path(path)
     dataset = load_archive_expert_dataset(path, modality)

@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from conbots_cli.analysis import stats
+from conbots_cli.analysis.results import TestResult
 from conbots_cli.analysis.hypotheses.protocol import HypothesisOptions, HypothesisResult
 
 
@@ -16,7 +17,7 @@ class H2Auc:
     convention = "trapezoid area over units 1..U with spacing 1, better = higher"
     per_unit = False
 
-    def run(self, conn: NDArray[np.float64], alone: NDArray[np.float64], options: HypothesisOptions) -> stats.TestResult:
+    def run(self, conn: NDArray[np.float64], alone: NDArray[np.float64], options: HypothesisOptions) -> TestResult:
         """:func:`conbots_cli.analysis.stats.h2_auc`."""
         return stats.h2_auc(conn, alone, **options.test_kwargs())
 

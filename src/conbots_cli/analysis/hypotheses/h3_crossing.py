@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from conbots_cli.analysis import stats
+from conbots_cli.analysis.results import TestResult
 from conbots_cli.analysis.hypotheses.protocol import HypothesisOptions, HypothesisResult
 
 
@@ -16,7 +17,7 @@ class H3FirstCrossing:
     convention = "first unit with score > threshold (strict), never = U+1, better = lower"
     per_unit = False
 
-    def run(self, conn: NDArray[np.float64], alone: NDArray[np.float64], options: HypothesisOptions) -> stats.TestResult:
+    def run(self, conn: NDArray[np.float64], alone: NDArray[np.float64], options: HypothesisOptions) -> TestResult:
         """:func:`conbots_cli.analysis.stats.h3_first_crossing` with ``options.threshold``."""
         return stats.h3_first_crossing(conn, alone, options.threshold, **options.test_kwargs())
 

@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from conbots_cli.analysis import stats
+from conbots_cli.analysis.results import H4Result
 from conbots_cli.analysis.hypotheses.protocol import HypothesisOptions, HypothesisResult
 from conbots_cli.runtime.text import format_number
 
@@ -19,7 +20,7 @@ class H4Variability:
                   "trend = linregress of sd on unit")
     per_unit = False
 
-    def run(self, conn: NDArray[np.float64], alone: NDArray[np.float64], options: HypothesisOptions) -> stats.H4Result:
+    def run(self, conn: NDArray[np.float64], alone: NDArray[np.float64], options: HypothesisOptions) -> H4Result:
         """:func:`conbots_cli.analysis.stats.h4_variability` with ``options.convergence_unit``."""
         return stats.h4_variability(conn, alone, options.convergence_unit, **options.test_kwargs())
 
@@ -29,7 +30,7 @@ class H4Variability:
 
     def details(self, result: HypothesisResult) -> str:
         """The units tested and the two SD slopes."""
-        assert isinstance(result, stats.H4Result)
+        assert isinstance(result, H4Result)
         units = f"units {result.units[0]}–{result.units[-1]}; " if result.units else "no unit; "
         return units + (f"slope+ {format_number(result.trend_conn.slope, '.3g')}, "
                         f"slope− {format_number(result.trend_alone.slope, '.3g')}")

@@ -23,7 +23,8 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from conbots_cli.analysis.stats import DEFAULT_CONFIDENCE, OutlierRule, TestResult, ttest_name
+from conbots_cli.analysis.results import TestResult
+from conbots_cli.analysis.ttest import DEFAULT_CONFIDENCE, OutlierRule, ttest_name
 from conbots_cli.runtime.jsonsafe import json_float
 
 
@@ -48,7 +49,7 @@ class HypothesisOptions:
         return ttest_name(self.equal_var)
 
     def test_kwargs(self) -> dict[str, Any]:
-        """The keyword arguments of :func:`conbots_cli.analysis.stats.compare` these options set."""
+        """The keyword arguments of :func:`conbots_cli.analysis.ttest.compare` these options set."""
         return {"equal_var": self.equal_var, "outliers": self.outliers, "confidence": self.confidence}
 
     def to_json(self) -> dict[str, Any]:
@@ -65,8 +66,8 @@ class HypothesisOptions:
 
 @runtime_checkable
 class HypothesisResult(Protocol):
-    """What a hypothesis returns (e.g. :class:`~conbots_cli.analysis.stats.TestResult`,
-    :class:`~conbots_cli.analysis.stats.H4Result`, :class:`PerUnitResult`)."""
+    """What a hypothesis returns (e.g. :class:`~conbots_cli.analysis.results.TestResult`,
+    :class:`~conbots_cli.analysis.results.H4Result`, :class:`PerUnitResult`)."""
 
     def tests(self) -> tuple[TestResult, ...]:
         """The t-tests behind the verdict: one per unit for a per-unit hypothesis, else the main

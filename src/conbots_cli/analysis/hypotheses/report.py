@@ -8,7 +8,7 @@ from typing import Any
 
 from numpy.typing import ArrayLike
 
-from conbots_cli.analysis import stats
+from conbots_cli.analysis import stats, ttest
 from conbots_cli.analysis.hypotheses.protocol import HypothesisOptions, HypothesisResult
 from conbots_cli.analysis.hypotheses.registry import HypothesisRegistry, get_hypotheses
 
@@ -67,9 +67,9 @@ def run_hypotheses(
 ) -> HypothesesReport:
     """Every hypothesis of ``registry`` (default :func:`get_hypotheses`) on the score matrices
     ``conn`` and ``alone`` (``(n_learners, n_units)``, the same U; checked by
-    :class:`~conbots_cli.analysis.stats.StatsInputError`)."""
-    c, a = stats.check_pair(conn, alone)
-    stats.check_outliers(options.outliers)
+    :class:`~conbots_cli.analysis.ttest.StatsInputError`)."""
+    c, a = ttest.check_pair(conn, alone)
+    ttest.check_outliers(options.outliers)
     registry = registry or get_hypotheses()
     results = {h.name: h.run(c, a, options) for h in registry}
     return HypothesesReport(task, int(c.shape[1]), int(c.shape[0]), int(a.shape[0]), options, results,
@@ -83,8 +83,8 @@ def hypotheses_report(
     threshold: float,
     convergence_unit: int,
     equal_var: bool = False,
-    outliers: stats.OutlierRule = "none",
-    confidence: float = stats.DEFAULT_CONFIDENCE,
+    outliers: ttest.OutlierRule = "none",
+    confidence: float = ttest.DEFAULT_CONFIDENCE,
     task: str | None = None,
 ) -> dict[str, Any]:
     """:func:`run_hypotheses` as one JSON-serialisable dict (:meth:`HypothesesReport.to_json`);

@@ -33,7 +33,7 @@ from pydantic import Field, field_validator, model_validator
 
 from conbots_cli.board.config import Modality, TaskOptions
 from conbots_cli.errors import ConbotsError
-from conbots_cli.learners.training import LearnerRunConfig
+from conbots_cli.learners.config import LearnerRunConfig
 from conbots_cli.runtime.config import StrictModel, build_config
 from conbots_cli.teachers.registry import teacher_algorithms
 from conbots_cli.teachers.training_config import TeacherEnvConfig, TeacherTrainingConfig

@@ -14,11 +14,11 @@ import torch
 
 from conbots_cli import __version__
 from conbots_cli.data.expert import load_expert_dataset
-from conbots_cli.data.recordings import dataset_file_name, import_recording
+from conbots_cli.data.import_writer import dataset_file_name, import_recording
 from conbots_cli.teachers.archive_import import import_archive
 from conbots_cli.data.simulate import write_simulated_recording
 from conbots_cli.errors import ConbotsError
-from conbots_cli.evaluation.evaluate import evaluate_run
+from conbots_cli.evaluation.run_evaluation import evaluate_run
 from conbots_cli.experiments.reproduce.config import ORACLE
 from conbots_cli.experiments.reproduce.pipeline import Pipeline, Stage
 from conbots_cli.learners.training import train_run

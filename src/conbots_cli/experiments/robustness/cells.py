@@ -15,12 +15,12 @@ from conbots_cli.board.config import NoiseConfig
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.run_folder import identity as folder_identity
 from conbots_cli.tasks import Task, get_task
-from conbots_cli.evaluation.evaluate import EvaluationSettings, evaluation_set
+from conbots_cli.evaluation.episodes import EvaluationSettings, evaluation_set
 from conbots_cli.evaluation.rollout import score_rollouts
 from conbots_cli.experiments.robustness.config import CELL_FORMAT, FORMAT_VERSION, SCOPE_FIELDS, Cell, RobustnessConfig
 from conbots_cli.learners.chains import build_learner
 from conbots_cli.learners.seeds import torch_threads
-from conbots_cli.learners.training import chain_seeds
+from conbots_cli.learners.seeds import chain_seeds
 from conbots_cli.teachers import resolve_teacher, teacher_checksum
 
 

@@ -15,7 +15,8 @@ from pydantic import Field, field_validator, model_validator
 from conbots_cli.board.config import CONDITIONS, ConditionName, CouplingConfig, Offset, TaskOptions
 from conbots_cli.runtime.config import StrictModel
 from conbots_cli.tasks import get_task
-from conbots_cli.learners.training import A2CConfig, LearnerRunConfig
+from conbots_cli.learners.a2c import A2CConfig
+from conbots_cli.learners.config import LearnerRunConfig
 
 
 FORMAT = "conbots-robustness"
@@ -232,7 +233,7 @@ class RobustnessConfig(StrictModel):
         ]
 
     def learner_config(self, cell: Cell) -> Any:
-        """The :class:`~conbots_cli.learners.training.LearnerRunConfig` of which ``cell`` is one chain."""
+        """The :class:`~conbots_cli.learners.config.LearnerRunConfig` of which ``cell`` is one chain."""
         return LearnerRunConfig.model_validate(
             {
                 "env": {

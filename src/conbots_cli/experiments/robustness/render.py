@@ -14,7 +14,7 @@ import numpy as np
 from conbots_cli.analysis.robustness_tables import Row
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.io import atomic_path, write_text_atomic
-from conbots_cli.evaluation.evaluate import SCORE_COLUMNS
+from conbots_cli.evaluation.scores import SCORE_COLUMNS
 from conbots_cli.experiments.robustness.config import Cell, level_text
 from conbots_cli.experiments.robustness.config import CONDITION_TITLES, OUTPUT_STEM, SCORES_FILES, RobustnessConfig
 from conbots_cli.experiments.robustness.folder import SweepLayout

@@ -11,7 +11,7 @@ import math
 
 from conbots_cli.analysis import paper_numbers
 from conbots_cli.analysis.hypotheses import HypothesisRegistry, get_hypotheses
-from conbots_cli.analysis.stats import TestResult
+from conbots_cli.analysis.results import TestResult
 from conbots_cli.reporting.document import Block, Bullets, Code, Para, Table
 from conbots_cli.reporting.task_analysis import TaskAnalysis
 from conbots_cli.runtime.text import format_number as num

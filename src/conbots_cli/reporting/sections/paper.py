@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from conbots_cli.analysis import paper_numbers
-from conbots_cli.analysis.stats import TestResult
+from conbots_cli.analysis.results import TestResult
 from conbots_cli.reporting.document import Block, Heading, Para, Table
 from conbots_cli.reporting.task_analysis import TaskAnalysis
 from conbots_cli.runtime.text import format_number as num

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from conbots_cli.analysis import paper_numbers
 from conbots_cli.analysis.robustness_tables import Row, make_row, summarize
-from conbots_cli.analysis.stats import ttest_name
+from conbots_cli.analysis.ttest import ttest_name
 from conbots_cli.errors import ConbotsError
 from conbots_cli.reporting.document import Block, Heading, Para, Table
 from conbots_cli.reporting.run_scores import learner_matrix, read_scores
