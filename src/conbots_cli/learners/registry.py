@@ -15,7 +15,11 @@ import pluggy
 from conbots_cli.errors import ConbotsError
 from conbots_cli.learners.a2c import A2C_ALGORITHM
 from conbots_cli.learners.hookspecs import LearnerHookSpecs
+from conbots_cli.learners.ppo import PPO_ALGORITHM
 from conbots_cli.learners.protocol import BatchPolicy, Learner, LearnerAlgorithm, LearnerState, Progress
+from conbots_cli.learners.references import HEURISTIC_ALGORITHM, MOTIONLESS_ALGORITHM
+from conbots_cli.learners.sac import SAC_ALGORITHM
+from conbots_cli.learners.td3 import TD3_ALGORITHM
 from conbots_cli.runtime.plugins import PluginError, add_hookspecs, plugin_manager as shared_plugin_manager
 
 DEFAULT_ALGORITHM = "a2c"
@@ -23,8 +27,15 @@ DEFAULT_ALGORITHM = "a2c"
 
 BUILTIN_ALGORITHMS: dict[str, LearnerAlgorithm] = {
     A2C_ALGORITHM.name: A2C_ALGORITHM,
+    PPO_ALGORITHM.name: PPO_ALGORITHM,
+    SAC_ALGORITHM.name: SAC_ALGORITHM,
+    TD3_ALGORITHM.name: TD3_ALGORITHM,
+    HEURISTIC_ALGORITHM.name: HEURISTIC_ALGORITHM,
+    MOTIONLESS_ALGORITHM.name: MOTIONLESS_ALGORITHM,
 }
-"""The algorithms conbots ships, by name (one line per algorithm)."""
+"""The algorithms conbots ships, by name (one line per algorithm; a named entry with other
+defaults is one :func:`conbots_cli.learners.named.named_algorithm` line)."""
+
 
 def plugin_manager() -> pluggy.PluginManager:
     """The process's shared plugin manager (:func:`conbots_cli.runtime.plugins.plugin_manager`)
@@ -41,11 +52,17 @@ def algorithms(manager: pluggy.PluginManager | None = None) -> dict[str, Learner
     Raises :class:`ConbotsError` naming the plugin when two algorithms share a name or a plugin's
     hook fails.
     """
+    return {name: algorithm for name, (algorithm, _) in algorithm_plugins(manager).items()}
+
+
+def algorithm_plugins(manager: pluggy.PluginManager | None = None) -> dict[str, tuple[LearnerAlgorithm, str | None]]:
+    """Every available algorithm by name with the plugin that declares it (``None`` when built
+    in), in :func:`algorithms`' order and with its errors."""
     if manager is None:
         manager = plugin_manager()
     else:
         add_hookspecs(manager, LearnerHookSpecs)
-    found: dict[str, LearnerAlgorithm] = dict(BUILTIN_ALGORITHMS)
+    found: dict[str, tuple[LearnerAlgorithm, str | None]] = {name: (a, None) for name, a in BUILTIN_ALGORITHMS.items()}
     for impl in manager.hook.conbots_learner_algorithms.get_hookimpls():
         plugin = impl.plugin_name
         try:
@@ -58,7 +75,7 @@ def algorithms(manager: pluggy.PluginManager | None = None) -> dict[str, Learner
                 raise PluginError(f"plugin {plugin!r}: a learner algorithm has no lowercase name ({name!r})")
             if name in found:
                 raise PluginError(f"learner algorithm {name!r} of plugin {plugin!r} is already defined")
-            found[name] = algorithm
+            found[name] = (algorithm, plugin)
     return found
 
 
@@ -81,6 +98,7 @@ __all__ = [
     "LearnerAlgorithm",
     "LearnerState",
     "Progress",
+    "algorithm_plugins",
     "algorithms",
     "get_algorithm",
     "plugin_manager",
