@@ -145,7 +145,7 @@ def test_a_plugin_algorithm_is_trained_resumed_and_evaluated(toy_plugin, tmp_pat
     again = train_run(run, config)  # resumes: nothing left to do
     assert again.units_trained == 0 and again.units_skipped == 6
 
-    evaluated = evaluate_run(run, ["fc"], episodes=3)
+    evaluated = evaluate_run(run, ["fc"], coupling="teacher", episodes=3)
     assert evaluated.evaluated == 6
     means = {key: value for key, value in evaluated.means.items() if key[0] == "fc"}
     assert set(key[3] for key in means) == {0, 1, 2}

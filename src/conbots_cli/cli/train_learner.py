@@ -1,4 +1,5 @@
-"""``conbots train-learner``: train A2C learners with and without the teacher, unit by unit.
+"""``conbots train-learner``: train learners (``--algo``, default the paper's A2C) with and without the
+teacher, unit by unit.
 
 Thin: parses the flags into :class:`conbots_cli.learners.config.LearnerRunConfig` (flags override the
 ``--config`` file), shows progress and calls :func:`conbots_cli.learners.training.train_run`. See
@@ -84,6 +85,7 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(..., "--out", help="Run folder (created; rerun to resume)."),
         config: Path | None = typer.Option(None, "--config", help="Run config file (TOML, YAML or JSON); flags override it."),
         teacher: str | None = typer.Option(None, "--teacher", help="oracle (default), a teacher archive .zip or a teacher directory."),
+        algo: str | None = typer.Option(None, "--algo", help="Learner algorithm (default a2c, the paper's); `conbots algos` lists them."),
         modality: str | None = typer.Option(None, "--modality", help="Coupling modality HH, LL, HL or LH (default LH)."),
         learners: int | None = typer.Option(None, "--learners", help="Learners (seeds) per condition (default 10)."),
         units: int | None = typer.Option(None, "--units", help="Game units (default 7)."),
@@ -98,12 +100,13 @@ def register(app: typer.Typer) -> None:
         workers: int = typer.Option(1, "--workers", min=1, help="Worker processes (results do not depend on it)."),
         force: bool = typer.Option(False, "--force", help="Start over: remove the run's snapshots and scores first."),
     ) -> None:
-        """Train A2C learners (SB3 defaults) with and without the teacher, saving a snapshot per game unit."""
+        """Train learners (default: SB3-default A2C, the paper's) with and without the teacher, saving a snapshot per game unit."""
         run_config = build_config(
             LearnerRunConfig,
             config,
             **{
                 "teacher": teacher,
+                "algo": algo,
                 "env.coupling.modality": modality,
                 "learners": learners,
                 "units": units,

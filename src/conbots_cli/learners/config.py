@@ -19,34 +19,26 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import BaseModel, Field, PrivateAttr, field_validator, model_validator
+from pydantic import BaseModel, Field, PrivateAttr, ValidationError, field_validator, model_validator
 
 from conbots_cli.board.config import CONDITIONS, ConditionName, EnvConfig
 from conbots_cli.errors import ConbotsError
 from conbots_cli.learners.a2c import A2CConfig
 from conbots_cli.learners.protocol import LearnerAlgorithm
 from conbots_cli.learners.registry import BUILTIN_ALGORITHMS, DEFAULT_ALGORITHM, algorithms, get_algorithm
-from conbots_cli.runtime.config import StrictModel
+from conbots_cli.runtime.config import StrictModel, describe_validation_error
 
 
-class LearnerRunConfig(StrictModel):
-    """Everything that defines a ``conbots train-learner`` run (module docstring).
+class AlgorithmChoice(StrictModel):
+    """The learner algorithm of a config and its per-algorithm hyper-parameter tables (module
+    docstring); a base of :class:`LearnerRunConfig` and of the robustness grid's config, so both
+    reach the registry the same way.
 
-    ``env`` is the board (task, coupling, noise, step scale, offset); its ``connected`` field is not
-    used — the ``conditions`` decide. ``teacher`` is ``"oracle"``, a published archive ``.zip`` or
-    a project teacher directory. ``hyperparameters`` holds the per-algorithm tables by algorithm
-    name (a file writes them as top-level tables, ``[a2c]``).
+    ``algo`` is a registry name; ``hyperparameters`` holds the tables by algorithm name (a file
+    writes them as top-level tables, ``[sac]``), each validated by its algorithm's model and
+    normalised with every default filled in. :meth:`algorithm_data` is what a config's data holds.
     """
 
-    env: EnvConfig = Field(default_factory=EnvConfig)
-    teacher: str = "oracle"
-    learners: int = Field(10, ge=1, le=10_000)
-    units: int = Field(7, ge=1, le=10_000)
-    steps_per_unit: int = Field(1500, ge=1)
-    conditions: tuple[ConditionName, ...] = CONDITIONS
-    seed: int = Field(0, ge=0)
-    save_untrained: bool = Field(True, description="save the untrained learner as unit 0")
-    paired_seeds: bool = Field(True, description="learner i shares its seeds across conditions")
     algo: str = Field(DEFAULT_ALGORITHM, description="the learner algorithm (conbots_cli.learners.registry)")
     hyperparameters: dict[str, dict[str, Any]] = Field(default_factory=dict)
     _params: BaseModel | None = PrivateAttr(default=None)
@@ -68,6 +60,72 @@ class LearnerRunConfig(StrictModel):
             merged[name] = table.model_dump(mode="json") if isinstance(table, BaseModel) else table
         return {**rest, "hyperparameters": merged}
 
+    @field_validator("algo")
+    @classmethod
+    def _known_algorithm(cls, value: str) -> str:
+        try:
+            return get_algorithm(value.strip()).name
+        except ConbotsError as exc:
+            raise ValueError(str(exc)) from None
+
+    @model_validator(mode="after")
+    def _algorithm_tables(self) -> Any:
+        tables: dict[str, dict[str, Any]] = {}
+        for name, table in {self.algo: {}, **self.hyperparameters}.items():
+            try:
+                algorithm = get_algorithm(name)
+            except ConbotsError:
+                raise ValueError(f"hyperparameters.{name}: no learner algorithm of that name") from None
+            if not isinstance(table, dict):
+                raise ValueError(f"{name}: expected a table of hyper-parameters")
+            try:
+                model = algorithm.hyperparameters.model_validate(table or {})
+            except ValidationError as exc:
+                raise ValueError(f"[{name}] " + describe_validation_error(exc, None)) from None
+            tables[name] = model.model_dump(mode="json")
+            if name == self.algo:
+                self._params = model
+        if tables != self.hyperparameters:
+            object.__setattr__(self, "hyperparameters", tables)  # normalised, without re-validating
+        return self
+
+    def algorithm_data(self) -> dict[str, Any]:
+        """``{"algo": name}`` when not the default, then ``{name: the chosen table}``: the part of
+        a config's data that says which learner runs (only the chosen table counts)."""
+        data: dict[str, Any] = {} if self.algo == DEFAULT_ALGORITHM else {"algo": self.algo}
+        data[self.algo] = dict(self.hyperparameters[self.algo])
+        return data
+
+    @property
+    def algorithm(self) -> LearnerAlgorithm:
+        """The learner algorithm of the config."""
+        return get_algorithm(self.algo)
+
+    @property
+    def params(self) -> BaseModel:
+        """The chosen algorithm's hyper-parameters (its pydantic model, defaults filled in)."""
+        assert self._params is not None  # set by the validator
+        return self._params
+
+
+class LearnerRunConfig(AlgorithmChoice):
+    """Everything that defines a ``conbots train-learner`` run (module docstring).
+
+    ``env`` is the board (task, coupling, noise, step scale, offset); its ``connected`` field is not
+    used — the ``conditions`` decide. ``teacher`` is ``"oracle"``, a published archive ``.zip`` or
+    a project teacher directory. ``hyperparameters`` holds the per-algorithm tables by algorithm
+    name (a file writes them as top-level tables, ``[a2c]``).
+    """
+
+    env: EnvConfig = Field(default_factory=EnvConfig)
+    teacher: str = "oracle"
+    learners: int = Field(10, ge=1, le=10_000)
+    units: int = Field(7, ge=1, le=10_000)
+    steps_per_unit: int = Field(1500, ge=1)
+    conditions: tuple[ConditionName, ...] = CONDITIONS
+    seed: int = Field(0, ge=0)
+    save_untrained: bool = Field(True, description="save the untrained learner as unit 0")
+    paired_seeds: bool = Field(True, description="learner i shares its seeds across conditions")
     @model_validator(mode="before")
     @classmethod
     def _task_options_table(cls, data: Any) -> Any:
@@ -101,32 +159,12 @@ class LearnerRunConfig(StrictModel):
             raise ValueError("expected 'oracle', a teacher archive .zip or a teacher directory")
         return value.strip()
 
-    @field_validator("algo")
-    @classmethod
-    def _known_algorithm(cls, value: str) -> str:
-        try:
-            return get_algorithm(value.strip()).name
-        except ConbotsError as exc:
-            raise ValueError(str(exc)) from None
-
     @model_validator(mode="after")
     def _check(self) -> LearnerRunConfig:
         if "connected" in self.env.model_fields_set:
             raise ValueError("env.connected is not used by learner runs: set conditions (connected, alone) instead")
         if self.env.noise.level is None:  # explicit in the manifest: "16" and the default are one config
             self.env.noise.level = self.env.noise.effective_level
-        tables: dict[str, dict[str, Any]] = {}
-        for name, table in {self.algo: {}, **self.hyperparameters}.items():
-            try:
-                algorithm = get_algorithm(name)
-            except ConbotsError:
-                raise ValueError(f"hyperparameters.{name}: no learner algorithm of that name") from None
-            model = algorithm.hyperparameters.model_validate(table or {})
-            tables[name] = model.model_dump(mode="json")
-            if name == self.algo:
-                self._params = model
-        if tables != self.hyperparameters:
-            object.__setattr__(self, "hyperparameters", tables)  # normalised, without re-validating
         return self
 
     def to_data(self) -> dict[str, Any]:
@@ -134,21 +172,7 @@ class LearnerRunConfig(StrictModel):
         with the chosen algorithm's table only, as a top-level key named after it, and ``algo``
         only when it is not the default (module docstring)."""
         data = self.model_dump(mode="json", exclude={"env": {"connected"}, "algo": True, "hyperparameters": True})
-        if self.algo != DEFAULT_ALGORITHM:
-            data["algo"] = self.algo
-        data[self.algo] = dict(self.hyperparameters[self.algo])
-        return data
-
-    @property
-    def algorithm(self) -> LearnerAlgorithm:
-        """The learner algorithm of the run."""
-        return get_algorithm(self.algo)
-
-    @property
-    def params(self) -> BaseModel:
-        """The chosen algorithm's hyper-parameters (its pydantic model, defaults filled in)."""
-        assert self._params is not None  # set by the validator
-        return self._params
+        return {**data, **self.algorithm_data()}
 
     @property
     def a2c(self) -> A2CConfig:
@@ -170,4 +194,4 @@ class LearnerRunConfig(StrictModel):
         return coupling.modality
 
 
-__all__ = ["LearnerRunConfig"]
+__all__ = ["AlgorithmChoice", "LearnerRunConfig"]

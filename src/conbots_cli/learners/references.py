@@ -130,7 +130,7 @@ class HeuristicAlgorithm:
     """The heuristic follower (module docstring)."""
 
     name = "heuristic"
-    source = "conbots reference: heuristic follower, f = 1.5 (physics.heuristic_learner_action)"
+    source = "conbots reference: heuristic follower (f = force)"
     hyperparameters = HeuristicConfig
 
     def unit_granularity(self, params: HeuristicConfig) -> int:
@@ -155,7 +155,7 @@ class MotionlessAlgorithm:
     """The motionless learner (module docstring)."""
 
     name = "motionless"
-    source = "conbots reference: motionless (action 0)"
+    source = "conbots reference: motionless"
     hyperparameters = MotionlessConfig
 
     def unit_granularity(self, params: MotionlessConfig) -> int:

@@ -49,6 +49,7 @@ def check_auto(value: str | float, name: str) -> str | float:
 class OffPolicyConfig(StrictModel):
     """Hyper-parameters SAC and TD3 share; the defaults are SB3's (checked by the tests)."""
 
+    learning_rate: float = Field(3e-4, gt=0)
     buffer_size: int = Field(1_000_000, ge=1)
     learning_starts: int = Field(100, ge=0)
     batch_size: int = Field(256, ge=1)
@@ -76,7 +77,6 @@ class OffPolicyConfig(StrictModel):
 class SACConfig(OffPolicyConfig):
     """Hyper-parameters of SB3's SAC; the defaults are SB3's own."""
 
-    learning_rate: float = Field(3e-4, gt=0)
     ent_coef: str | float = Field("auto", description="'auto', 'auto_<initial>' or a fixed coefficient")
     target_update_interval: int = Field(1, ge=1)
     target_entropy: str | float = "auto"
