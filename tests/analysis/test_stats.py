@@ -396,7 +396,8 @@ def test_report_is_plain_json_and_complete() -> None:
     assert back["H4"]["units"] == [2, 3]
     assert back["H4"]["trend_conn"]["p_value"] == "nan"  # 2 units: no residual df
     assert float(back["H4"]["trend_conn"]["p_value"]) != float(back["H4"]["trend_conn"]["p_value"])
-    assert len(back["summary"]) == 3 + 3
+    paper_lines = [line for line in back["summary"] if line.endswith("(paper-compatible)")]
+    assert len(paper_lines) == 3 + 3  # H1 per unit, H2, H3, H4; the primary lines come first
     student = hypotheses_report(CONN, ALONE, threshold=0.75, convergence_unit=1, equal_var=True)
     assert student["options"]["test"] == "Student's t-test"
     assert all(r["test"] == "Student's t-test" for r in student["H1"])

@@ -216,6 +216,7 @@ def h3_first_crossing(
     alone: ArrayLike,
     threshold: float,
     *,
+    never: str = "U+1",
     equal_var: bool = False,
     outliers: OutlierRule = "none",
     confidence: float = DEFAULT_CONFIDENCE,
@@ -228,21 +229,30 @@ def h3_first_crossing(
     (over all learners, before the outlier rule; note that Tukey's rule may drop censored values
     as outliers). If every learner in both groups is censored, both groups equal ``U + 1`` and
     there is no difference to test (t and p are nan, with a note).
+
+    ``never`` is the code of a learner that never exceeds θ: ``"U+1"`` (default) or ``"U"`` (the
+    paper's arithmetic: its H3 means are reached by coding "never" as the run's last unit, which
+    also counts a learner first above θ at unit U as never). The t-test's answer depends on this
+    code (issue 15); the log-rank test of :mod:`conbots_cli.analysis.valid_tests` does not.
     """
     c, a = check_pair(conn, alone)
     u = c.shape[1]
+    if never not in ("U+1", "U"):
+        raise StatsInputError(f"never: expected 'U+1' or 'U', got {never!r}")
+    code = u + 1 if never == "U+1" else u
     fc, fa = first_crossing(c, threshold), first_crossing(a, threshold)
     cens_c = int(np.count_nonzero(fc == u + 1))
     cens_a = int(np.count_nonzero(fa == u + 1))
+    fc, fa = np.minimum(fc, code), np.minimum(fa, code)
     notes: list[str] = []
     if cens_c == fc.size and cens_a == fa.size:
         notes.append(
             f"no learner in either group exceeds θ={float(threshold):g} within {u} units "
-            f"(all censored at {u + 1}): no difference"
+            f"(all censored at {code}): no difference"
         )
     elif cens_c or cens_a:
         notes.append(
-            f"censored at U+1={u + 1}: {cens_c}/{fc.size} connected, {cens_a}/{fa.size} not "
+            f"censored at {never}={code}: {cens_c}/{fc.size} connected, {cens_a}/{fa.size} not "
             "connected (the mean first crossing is then a lower bound)"
         )
     res = compare(
@@ -258,7 +268,7 @@ def h3_first_crossing(
     return replace(
         res,
         threshold=float(threshold),
-        censored_value=u + 1,
+        censored_value=code,
         n_censored_conn=cens_c,
         n_censored_alone=cens_a,
     )

@@ -8,10 +8,14 @@ from numpy.typing import NDArray
 from conbots_cli.analysis import stats
 from conbots_cli.analysis.results import TestResult
 from conbots_cli.analysis.hypotheses.protocol import HypothesisOptions, HypothesisResult
+from conbots_cli.analysis.valid_results import ValidResult
+from conbots_cli.analysis.valid_tests import design_text, location_lines
 
 
 class H2Auc:
-    """t-test on each learner's trapezoid area over units 1..U (spacing 1; better = higher)."""
+    """Each learner's trapezoid area over units 1..U (spacing 1; better = higher). Paper-compatible:
+    a t-test; primary: paired t-test (paired design) or Welch's; sensitivity: Wilcoxon or
+    Mann–Whitney."""
 
     name = "H2"
     convention = "trapezoid area over units 1..U with spacing 1, better = higher"
@@ -20,6 +24,12 @@ class H2Auc:
     def run(self, conn: NDArray[np.float64], alone: NDArray[np.float64], options: HypothesisOptions) -> TestResult:
         """:func:`conbots_cli.analysis.stats.h2_auc`."""
         return stats.h2_auc(conn, alone, **options.test_kwargs())
+
+    def valid(self, conn: NDArray[np.float64], alone: NDArray[np.float64], options: HypothesisOptions) -> ValidResult:
+        """Primary and sensitivity tests on the per-learner areas."""
+        lines = location_lines(stats.learner_auc(conn), stats.learner_auc(alone), hypothesis="H2",
+                               paired=options.paired)
+        return ValidResult("H2", design_text(conn, alone, options.paired), lines)
 
     def value_text(self, options: HypothesisOptions) -> str:
         """The per-learner value tested."""

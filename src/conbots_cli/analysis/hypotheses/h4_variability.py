@@ -8,12 +8,16 @@ from numpy.typing import NDArray
 from conbots_cli.analysis import stats
 from conbots_cli.analysis.results import H4Result
 from conbots_cli.analysis.hypotheses.protocol import HypothesisOptions, HypothesisResult
+from conbots_cli.analysis.valid_results import ValidResult
+from conbots_cli.analysis.valid_tests import design_text, post_convergence_means, spread_lines
 from conbots_cli.runtime.text import format_number
 
 
 class H4Variability:
-    """t-test between the per-unit SD series after ``options.convergence_unit`` (better = lower),
-    plus each condition's SD trend over units."""
+    """Paper-compatible: a t-test between the per-unit SD series after ``options.convergence_unit``
+    (better = lower), plus each condition's SD trend over units (invalid as a test: the SDs of one
+    condition come from the same learners). Primary: Brown–Forsythe on the per-learner
+    post-convergence means; sensitivity: permutation tests of the log SD and log CV ratios."""
 
     name = "H4"
     convention = ("sd across learners (ddof 1) at units > convergence_unit, better = lower; "
@@ -23,6 +27,19 @@ class H4Variability:
     def run(self, conn: NDArray[np.float64], alone: NDArray[np.float64], options: HypothesisOptions) -> H4Result:
         """:func:`conbots_cli.analysis.stats.h4_variability` with ``options.convergence_unit``."""
         return stats.h4_variability(conn, alone, options.convergence_unit, **options.test_kwargs())
+
+    def valid(self, conn: NDArray[np.float64], alone: NDArray[np.float64], options: HypothesisOptions) -> ValidResult:
+        """Brown–Forsythe and the permutation tests on per-learner post-convergence means."""
+        cu = options.convergence_unit
+        lines = spread_lines(conn, alone, cu)
+        values = {}
+        if cu < conn.shape[1]:
+            mc, ma = post_convergence_means(conn, cu), post_convergence_means(alone, cu)
+            values = {"mean_conn": float(mc.mean()), "mean_alone": float(ma.mean()),
+                      "sd_conn": float(mc.std(ddof=1)) if mc.size > 1 else float("nan"),
+                      "sd_alone": float(ma.std(ddof=1)) if ma.size > 1 else float("nan")}
+        return ValidResult("H4", design_text(conn, alone, False) + f"; per-learner means over units > {cu}",
+                           lines, values=values)
 
     def value_text(self, options: HypothesisOptions) -> str:
         """The per-unit value tested."""

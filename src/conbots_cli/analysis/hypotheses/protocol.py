@@ -24,8 +24,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from conbots_cli.analysis.results import TestResult
-from conbots_cli.analysis.ttest import DEFAULT_CONFIDENCE, OutlierRule, ttest_name
+from conbots_cli.analysis.ttest import DEFAULT_CONFIDENCE, OutlierRule, StatsInputError, ttest_name
 from conbots_cli.runtime.jsonsafe import json_float
+
+
+PRIMARY_CHOICES: tuple[str, ...] = ("valid", "paper")
+"""``valid``: the verdicts use the primary tests (docs/statistics.md); ``paper``: the paper's t-tests."""
+NEVER_CODES: tuple[str, ...] = ("U+1", "U")
+"""The paper-compatible H3 code of a learner that never exceeds θ."""
 
 
 @dataclass(frozen=True)
@@ -34,7 +40,14 @@ class HypothesisOptions:
 
     ``threshold`` is the task's H3 similarity threshold (``[0, 1]``), ``convergence_unit`` its H4
     game unit (``>= 0``); ``equal_var`` picks Student's t-test over Welch's; ``outliers`` is
-    ``"none"`` or ``"tukey"``; ``confidence`` the level of the confidence intervals.
+    ``"none"`` or ``"tukey"``; ``confidence`` the level of the confidence intervals. These four
+    set the paper-compatible t-tests. The primary tests (:mod:`conbots_cli.analysis.valid_tests`)
+    take: ``paired`` (compare learners of the same id, hence seed, as pairs: paired tests, and
+    only learners present in both conditions); ``primary`` (``"valid"``: the verdicts use the
+    primary tests; ``"paper"``: they use the paper-compatible t-tests, the paper's arithmetic);
+    ``h3_never`` (the paper-compatible H3 code of "never crossed": ``"U+1"`` or the paper's
+    ``"U"``; the primary H3 tests do not depend on it); ``mixed_model`` (fit the learner × unit
+    mixed model when statsmodels is installed).
     """
 
     threshold: float
@@ -42,6 +55,25 @@ class HypothesisOptions:
     equal_var: bool = False
     outliers: OutlierRule = "none"
     confidence: float = DEFAULT_CONFIDENCE
+    paired: bool = False
+    primary: str = "valid"
+    h3_never: str = "U+1"
+    mixed_model: bool = True
+
+    def __post_init__(self) -> None:
+        if self.primary not in PRIMARY_CHOICES:
+            raise StatsInputError(f"primary: expected one of {', '.join(PRIMARY_CHOICES)}, got {self.primary!r}")
+        if self.h3_never not in NEVER_CODES:
+            raise StatsInputError(f"h3_never: expected one of {', '.join(NEVER_CODES)}, got {self.h3_never!r}")
+
+    @property
+    def primary_text(self) -> str:
+        """Which tests the verdicts use, in words."""
+        if self.primary == "paper":
+            return (f"paper-compatible ({self.test}, H3 'never' = {self.h3_never}, outliers: {self.outliers}; "
+                    "the paper's arithmetic)")
+        pairs = "paired on learner id" if self.paired else "independent groups"
+        return f"valid set ({pairs}; H1 Holm-adjusted, H3 log-rank, H4 Brown–Forsythe)"
 
     @property
     def test(self) -> str:
@@ -61,6 +93,11 @@ class HypothesisOptions:
             "confidence": float(self.confidence),
             "threshold": json_float(float(self.threshold)),
             "convergence_unit": int(self.convergence_unit),
+            "paired": bool(self.paired),
+            "primary": self.primary,
+            "primary_text": self.primary_text,
+            "h3_never": self.h3_never,
+            "mixed_model": bool(self.mixed_model),
         }
 
 
@@ -105,6 +142,10 @@ class Hypothesis(Protocol):
     def details(self, result: HypothesisResult) -> str:
         """Extra text for the report's row (e.g. H3's censored counts); ``""`` for none."""
 
+    # Optional (the built-ins have it; a plugin may): ``valid(conn, alone, options) ->
+    # conbots_cli.analysis.valid_results.ValidResult``, the primary and sensitivity tests on the
+    # (paired, when ``options.paired``: row i of both matrices is one learner id) matrices.
+
 
 @dataclass(frozen=True)
 class PerUnitResult:
@@ -130,4 +171,4 @@ def no_details(result: HypothesisResult) -> str:
     return ""
 
 
-__all__ = ["Hypothesis", "HypothesisOptions", "HypothesisResult", "PerUnitResult", "no_details"]
+__all__ = ["Hypothesis", "HypothesisOptions", "NEVER_CODES", "PRIMARY_CHOICES", "HypothesisResult", "PerUnitResult", "no_details"]

@@ -1,0 +1,211 @@
+"""Typed results of the primary ("valid") tests of H1–H4 (:mod:`conbots_cli.analysis.valid_tests`)
+and of the optional mixed model (:mod:`conbots_cli.analysis.mixed`).
+
+One :class:`TestLine` is one test of one hypothesis (or of one game unit of H1), with its role:
+``"primary"`` (the test the verdict uses, fixed in the run's config before the run) or
+``"sensitivity"`` (a check of the primary under other assumptions). A test that cannot be run has
+``p_value = nan`` and a one-line ``reason``; renderers show the reason, never ``nan``.
+
+Signs: ``estimate`` is connected (+) minus not connected (−) unless ``estimate_name`` says
+otherwise (H4 uses the log ratio of the spreads, + over −); ``better`` says whether the estimate
+points in the direction in which the connected learners are better for that hypothesis (``None``:
+not computable). ``p_value`` is two-sided.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from conbots_cli.runtime.jsonsafe import json_float
+from conbots_cli.runtime.text import format_number
+
+PRIMARY = "primary"
+SENSITIVITY = "sensitivity"
+
+
+def _opt(x: float | None) -> float | str | None:
+    return None if x is None else json_float(x)
+
+
+def fmt(x: float | None, spec: str = ".3g", missing: str = "—") -> str:
+    """A number for a report cell; ``missing`` for ``None`` or a non-finite value (never ``nan``)."""
+    if x is None or not math.isfinite(float(x)):
+        if x is not None and math.isinf(float(x)):
+            return "∞" if x > 0 else "−∞"
+        return missing
+    return format_number(float(x), spec)
+
+
+@dataclass(frozen=True)
+class TestLine:
+    """One test of one hypothesis (shapes: scalars; p-values two-sided, in [0, 1])."""
+
+    __test__ = False  # not a pytest class
+
+    hypothesis: str
+    role: str
+    test: str
+    statistic_name: str
+    statistic: float
+    p_value: float
+    estimate: float
+    estimate_name: str
+    better: bool | None
+    n_conn: int
+    n_alone: int
+    paired: bool = False
+    df: float | None = None
+    unit: int | None = None
+    p_holm: float | None = None
+    p_bh: float | None = None
+    reason: str = ""
+    notes: tuple[str, ...] = ()
+
+    @property
+    def label(self) -> str:
+        """``"H1 unit 3"`` for a per-unit test, else the hypothesis name."""
+        return self.hypothesis if self.unit is None else f"{self.hypothesis} unit {self.unit}"
+
+    @property
+    def p_decision(self) -> float:
+        """The p the verdict uses: Holm-adjusted for H1's family, else the raw two-sided p."""
+        return self.p_holm if self.p_holm is not None else self.p_value
+
+    @property
+    def testable(self) -> bool:
+        """Whether the test produced a p-value."""
+        return math.isfinite(self.p_value)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON (non-finite floats as strings)."""
+        return {
+            "hypothesis": self.hypothesis, "label": self.label, "role": self.role, "test": self.test,
+            "statistic_name": self.statistic_name, "statistic": json_float(self.statistic),
+            "df": _opt(self.df), "p_value": json_float(self.p_value), "p_holm": _opt(self.p_holm),
+            "p_bh": _opt(self.p_bh), "estimate": json_float(self.estimate), "estimate_name": self.estimate_name,
+            "better": self.better, "n_conn": int(self.n_conn), "n_alone": int(self.n_alone),
+            "paired": bool(self.paired), "unit": self.unit, "reason": self.reason, "notes": list(self.notes),
+        }
+
+    def summary(self) -> str:
+        """One line: ``H2 [primary] paired t-test: t=3.1, p=0.004; mean difference +0.41 (n+=10, n−=10)``."""
+        if not self.testable:
+            return f"{self.label} [{self.role}] {self.test}: not computed ({self.reason})"
+        p = f"p={fmt(self.p_value)}"
+        if self.p_holm is not None:
+            p += f", p Holm={fmt(self.p_holm)}, p BH={fmt(self.p_bh)}"
+        df = f", df={fmt(self.df, '.1f')}" if self.df is not None else ""
+        n = f"pairs={self.n_conn}" if self.paired else f"n+={self.n_conn}, n−={self.n_alone}"
+        return (f"{self.label} [{self.role}] {self.test}: {self.statistic_name}={fmt(self.statistic, '.3g')}{df}, {p}; "
+                f"{self.estimate_name} {fmt(self.estimate, '+.3g')} ({n})")
+
+
+@dataclass(frozen=True)
+class KaplanMeier:
+    """Kaplan–Meier estimate of "not yet above θ" per condition at game units ``0..U``.
+
+    ``survival_conn[k]`` is the estimated fraction of connected learners whose score has not yet
+    exceeded θ after unit ``units[k]`` (``scipy.stats.ecdf`` on right-censored first crossings;
+    ``units[0] = 0`` with survival 1). Censoring is at U + 1 (the end of the run) only.
+    """
+
+    units: tuple[int, ...]
+    survival_conn: tuple[float, ...]
+    survival_alone: tuple[float, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON."""
+        return {"units": list(self.units), "survival_conn": [json_float(v) for v in self.survival_conn],
+                "survival_alone": [json_float(v) for v in self.survival_alone]}
+
+
+@dataclass(frozen=True)
+class ValidResult:
+    """The primary and sensitivity tests of one hypothesis (H1: one primary per unit).
+
+    ``design`` says how the two conditions were compared (``"paired on learner id (n pairs)"`` or
+    ``"independent groups"``); ``km`` is H3's Kaplan–Meier estimate; ``values`` holds extra
+    per-condition numbers the report shows (e.g. H3's restricted mean time to threshold).
+    """
+
+    hypothesis: str
+    design: str
+    lines: tuple[TestLine, ...]
+    km: KaplanMeier | None = None
+    values: dict[str, float] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+
+    def primary(self) -> tuple[TestLine, ...]:
+        """The primary lines (one, or one per unit for H1)."""
+        return tuple(line for line in self.lines if line.role == PRIMARY)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON."""
+        return {
+            "hypothesis": self.hypothesis, "design": self.design, "lines": [line.to_dict() for line in self.lines],
+            "kaplan_meier": None if self.km is None else self.km.to_dict(),
+            "values": {k: json_float(v) for k, v in self.values.items()}, "notes": list(self.notes),
+        }
+
+    def summary_lines(self) -> list[str]:
+        """One line per test."""
+        return [line.summary() for line in self.lines]
+
+
+@dataclass(frozen=True)
+class LikelihoodRatio:
+    """One likelihood-ratio test between nested mixed models (ML fits): χ² = 2 ΔlogL on ``df``."""
+
+    name: str
+    statistic: float
+    df: int
+    p_value: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON."""
+        return {"name": self.name, "statistic": json_float(self.statistic), "df": int(self.df),
+                "p_value": json_float(self.p_value)}
+
+
+@dataclass(frozen=True)
+class MixedModelResult:
+    """``score ~ condition * C(unit) + (1 | learner)`` (statsmodels ``MixedLM``) and its tests.
+
+    ``available`` is ``False`` (with ``reason``) when statsmodels is not installed or the fit
+    fails; ``interaction`` tests the condition × unit term ("learns faster"), ``variance`` tests
+    a per-condition learner variance against one shared variance (H4). ``sd_conn`` / ``sd_alone``
+    are the per-condition learner random-effect SDs of the larger model (score units).
+    """
+
+    available: bool
+    reason: str = ""
+    formula: str = "score ~ condition * C(unit) + (1 | learner)"
+    interaction: LikelihoodRatio | None = None
+    condition: LikelihoodRatio | None = None
+    variance: LikelihoodRatio | None = None
+    sd_conn: float | None = None
+    sd_alone: float | None = None
+    notes: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON."""
+        return {
+            "available": self.available, "reason": self.reason, "formula": self.formula,
+            "interaction": None if self.interaction is None else self.interaction.to_dict(),
+            "condition": None if self.condition is None else self.condition.to_dict(),
+            "variance": None if self.variance is None else self.variance.to_dict(),
+            "sd_conn": _opt(self.sd_conn), "sd_alone": _opt(self.sd_alone), "notes": list(self.notes),
+        }
+
+    def summary_lines(self) -> list[str]:
+        """One line per likelihood-ratio test, or the reason it is absent."""
+        if not self.available:
+            return [f"mixed model: not fitted ({self.reason})"]
+        return [f"mixed model {t.name}: χ²={fmt(t.statistic, '.3g')}, df={t.df}, p={fmt(t.p_value)}"
+                for t in (self.interaction, self.condition, self.variance) if t is not None]
+
+
+__all__ = ["KaplanMeier", "LikelihoodRatio", "MixedModelResult", "PRIMARY", "SENSITIVITY", "TestLine",
+           "ValidResult", "fmt"]

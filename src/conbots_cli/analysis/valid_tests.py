@@ -1,0 +1,312 @@
+"""The primary tests of H1–H4 and their sensitivity checks (issue 15; docs/statistics.md).
+
+Inputs are per-learner values of the two conditions: 1-D arrays ``c`` (connected, +) and ``a``
+(not connected, −); with ``paired=True`` they are aligned pairs (``c[i]`` and ``a[i]`` share a
+learner id, hence a seed) and have the same length. Every p-value is two-sided; ``better`` says
+whether the estimate points the way "connected is better" for the hypothesis.
+
+* H1 / H2 (location): paired → paired t-test (``scipy.stats.ttest_rel``, primary) and Wilcoxon
+  signed-rank (``scipy.stats.wilcoxon``, sensitivity); independent → Welch's t-test (primary) and
+  Mann–Whitney U (sensitivity). H1's family of per-unit primary tests gets Holm and
+  Benjamini–Hochberg adjusted p-values (:func:`holm`, :func:`benjamini_hochberg`).
+* H3 (time to threshold, right-censored at the end of the run): log-rank
+  (``scipy.stats.logrank`` on ``CensoredData``, primary), Kaplan–Meier curves (``scipy.stats.ecdf``),
+  Mann–Whitney on the first crossings (sensitivity; with censoring only at the end of the run its
+  ranks do not depend on the code given to "never"), and an exact (or, above
+  :data:`EXACT_LIMIT` arrangements, Monte Carlo) permutation p of that rank statistic, which stays
+  meaningful under complete separation.
+* H4 (spread after convergence): Brown–Forsythe (``scipy.stats.levene(center="median")``) on the
+  per-learner post-convergence means (primary); a permutation test over learners of the log ratio
+  of their SDs (values centred on their condition's median); a scale-free variant, the log ratio
+  of the coefficients of variation (permutation over learners of the raw means), for the link
+  between a bounded score's mean and its spread.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import replace
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import stats as sps
+
+from conbots_cli.analysis.valid_results import PRIMARY, SENSITIVITY, KaplanMeier, TestLine
+
+EXACT_LIMIT: int = 9999
+"""Permutation tests enumerate every arrangement up to this many, else draw this many (seeded)."""
+PERMUTATION_SEED: int = 15
+NAN = math.nan
+
+
+def holm(p: ArrayLike) -> NDArray[np.float64]:
+    """Holm's step-down adjusted p-values (family-wise error); ``nan`` entries stay ``nan`` and are
+    not counted in the family. Shape as ``p``."""
+    q = np.asarray(p, dtype=np.float64)
+    out = np.full(q.shape, NAN)
+    ok = np.flatnonzero(np.isfinite(q))
+    m = ok.size
+    if m == 0:
+        return out
+    order = ok[np.argsort(q[ok], kind="stable")]
+    running = 0.0
+    for rank, index in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * q[index]))
+        out[index] = running
+    return out
+
+
+def benjamini_hochberg(p: ArrayLike) -> NDArray[np.float64]:
+    """Benjamini–Hochberg adjusted p-values (``scipy.stats.false_discovery_control``, false
+    discovery rate); ``nan`` entries stay ``nan`` and are not counted. Shape as ``p``."""
+    q = np.asarray(p, dtype=np.float64)
+    out = np.full(q.shape, NAN)
+    ok = np.isfinite(q)
+    if ok.any():
+        out[ok] = sps.false_discovery_control(q[ok], method="bh")
+    return out
+
+
+def _line(hypothesis: str, role: str, test: str, c: NDArray[np.float64], a: NDArray[np.float64], paired: bool,
+          unit: int | None, **fields: object) -> TestLine:
+    base: dict[str, object] = {"statistic_name": "", "statistic": NAN, "p_value": NAN, "estimate": NAN,
+                               "estimate_name": "", "better": None}
+    base.update(fields)
+    return TestLine(hypothesis=hypothesis, role=role, test=test, n_conn=int(c.size), n_alone=int(a.size),
+                    paired=paired, unit=unit, **base)  # type: ignore[arg-type]
+
+
+def _better(estimate: float, higher_is_better: bool) -> bool | None:
+    if not math.isfinite(estimate) or estimate == 0.0:
+        return None if not math.isfinite(estimate) else False
+    return (estimate > 0) == higher_is_better
+
+
+def location_lines(c: ArrayLike, a: ArrayLike, *, hypothesis: str, higher_is_better: bool = True,
+                   paired: bool = False, unit: int | None = None) -> tuple[TestLine, TestLine]:
+    """(primary, sensitivity) for a difference in location of per-learner values (H1 unit, H2).
+
+    Paired: ``ttest_rel(c, a)`` and ``wilcoxon(c - a)`` (estimates: mean and median of the
+    pair differences). Independent: Welch's ``ttest_ind(c, a, equal_var=False)`` and
+    ``mannwhitneyu(c, a)`` (estimates: difference of means, Hodges–Lehmann shift). Too few values,
+    or no variation to test, give ``nan`` with a ``reason``.
+    """
+    c, a = np.asarray(c, dtype=np.float64), np.asarray(a, dtype=np.float64)
+    names = (("paired t-test", "Wilcoxon signed-rank") if paired else ("Welch's t-test", "Mann–Whitney U"))
+    if paired and c.size != a.size:
+        raise ValueError(f"paired samples differ in length: {c.size} and {a.size}")
+    first = _line(hypothesis, PRIMARY, names[0], c, a, paired, unit, statistic_name="t",
+                  estimate_name="mean difference" if paired else "difference of means")
+    second = _line(hypothesis, SENSITIVITY, names[1], c, a, paired, unit,
+                   statistic_name="W" if paired else "U",
+                   estimate_name="median pair difference" if paired else "Hodges–Lehmann shift")
+    small = (c.size < 2) if paired else (c.size < 2 or a.size < 2)
+    if small:
+        why = f"needs at least 2 {'pairs' if paired else 'learners per condition'} (have {c.size} / {a.size})"
+        return _with(first, reason=why), _with(second, reason=why)
+    if paired:
+        d = c - a
+        if np.all(d == d[0]):
+            why = ("every pair has the same score in both conditions" if d[0] == 0 else
+                   f"every pair differs by the same {d[0]:+.3g}: no variance to test")
+            est = float(d[0])
+            return (_with(first, reason=why, estimate=est, better=_better(est, higher_is_better)),
+                    _with(second, reason=why, estimate=est, better=_better(est, higher_is_better)))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            t = sps.ttest_rel(c, a)
+            w = sps.wilcoxon(d) if np.any(d != 0) else None
+        est_t, est_w = float(np.mean(d)), float(np.median(d))
+        first = _with(first, statistic=float(t.statistic), df=float(t.df), p_value=float(t.pvalue), estimate=est_t,
+                      better=_better(est_t, higher_is_better))
+        second = _with(second, statistic=float(w.statistic), p_value=float(w.pvalue), estimate=est_w,
+                       better=_better(est_w, higher_is_better))
+        return first, second
+    if np.all(c == c[0]) and np.all(a == a[0]):
+        est = float(c[0] - a[0])
+        why = "both conditions constant" + (" and equal" if est == 0 else " (complete separation, zero variance)")
+        return (_with(first, reason=why, estimate=est, better=_better(est, higher_is_better)),
+                _with(second, reason=why, estimate=est, better=_better(est, higher_is_better)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        t = sps.ttest_ind(c, a, equal_var=False)
+        u = sps.mannwhitneyu(c, a, alternative="two-sided")
+    est_t = float(np.mean(c) - np.mean(a))
+    est_u = float(np.median(np.subtract.outer(c, a)))
+    first = _with(first, statistic=float(t.statistic), df=float(t.df), p_value=float(t.pvalue), estimate=est_t,
+                  better=_better(est_t, higher_is_better))
+    second = _with(second, statistic=float(u.statistic), p_value=float(u.pvalue), estimate=est_u,
+                   better=_better(est_u, higher_is_better))
+    return first, second
+
+
+def _with(line: TestLine, **changes: object) -> TestLine:
+    return replace(line, **changes)  # type: ignore[arg-type]
+
+
+# --------------------------------------------------------------------------------------------
+# H3: time to threshold
+
+
+def censored(times: NDArray[np.int64], n_units: int) -> sps.CensoredData:
+    """First crossings (``1..U``, ``U + 1`` = never) as right-censored data (censored at U + 1)."""
+    never = times > n_units
+    return sps.CensoredData.right_censored(times.astype(np.float64), never)
+
+
+def kaplan_meier(fc: NDArray[np.int64], fa: NDArray[np.int64], n_units: int) -> KaplanMeier:
+    """:class:`KaplanMeier` of both conditions at units ``0..U`` (``scipy.stats.ecdf``)."""
+    units = np.arange(0, n_units + 1)
+    curves = []
+    for times in (fc, fa):
+        if np.all(times > n_units):
+            curves.append(tuple(1.0 for _ in units))
+            continue
+        sf = sps.ecdf(censored(times, n_units)).sf
+        curves.append(tuple(float(v) for v in sf.evaluate(units.astype(np.float64))))
+    return KaplanMeier(tuple(int(u) for u in units), curves[0], curves[1])
+
+
+def _rank_sum(x: NDArray[np.float64], y: NDArray[np.float64], axis: int = -1) -> NDArray[np.float64]:
+    """Mann–Whitney's U of ``x`` against ``y`` along ``axis`` (mid-ranks for ties)."""
+    both = np.concatenate([x, y], axis=axis)
+    ranks = sps.rankdata(both, axis=axis)
+    n1 = x.shape[axis]
+    return np.take(ranks, np.arange(n1), axis=axis).sum(axis=axis) - n1 * (n1 + 1) / 2.0
+
+
+def survival_lines(fc: ArrayLike, fa: ArrayLike, n_units: int) -> tuple[TestLine, ...]:
+    """Log-rank (primary), Mann–Whitney and its permutation p (sensitivity) for first crossings
+    ``fc`` / ``fa`` (``1..U``, ``U + 1`` = never; earlier is better). Estimates: the log-rank
+    z (positive: connected cross earlier), the Hodges–Lehmann shift of the crossing unit (negative:
+    connected earlier)."""
+    tc, ta = np.asarray(fc, dtype=np.int64), np.asarray(fa, dtype=np.int64)
+    c, a = tc.astype(np.float64), ta.astype(np.float64)
+    lr = _line("H3", PRIMARY, "log-rank", c, a, False, None, statistic_name="z",
+               estimate_name="log-rank z (+: connected earlier)")
+    mw = _line("H3", SENSITIVITY, "Mann–Whitney U", c, a, False, None, statistic_name="U",
+               estimate_name="Hodges–Lehmann shift of the crossing unit")
+    perm = _line("H3", SENSITIVITY, "permutation (Mann–Whitney U)", c, a, False, None, statistic_name="U",
+                 estimate_name="Hodges–Lehmann shift of the crossing unit")
+    if np.all(tc > n_units) and np.all(ta > n_units):
+        why = f"no learner in either condition exceeds θ within {n_units} units"
+        return tuple(_with(x, reason=why) for x in (lr, mw, perm))
+    if np.all(c == c[0]) and np.all(a == a[0]) and c[0] == a[0]:
+        why = f"every learner first exceeds θ at unit {int(c[0])}: no difference"
+        return tuple(_with(x, reason=why, estimate=0.0, better=False) for x in (lr, mw, perm))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = sps.logrank(censored(tc, n_units), censored(ta, n_units))
+    z = float(res.statistic)
+    lr = _with(lr, statistic=z, p_value=float(res.pvalue), estimate=z, better=_better(z, True))
+    shift = float(np.median(np.subtract.outer(c, a)))
+    u = sps.mannwhitneyu(c, a, alternative="two-sided")
+    mw = _with(mw, statistic=float(u.statistic), p_value=float(u.pvalue), estimate=shift,
+               better=_better(shift, False))
+    arrangements = math.comb(c.size + a.size, c.size)
+    if c.size < 2 or a.size < 2:
+        return lr, mw, _with(perm, reason=f"needs at least 2 learners per condition (have {c.size} / {a.size})")
+    p = sps.permutation_test((c, a), _rank_sum, permutation_type="independent", vectorized=True,
+                             n_resamples=EXACT_LIMIT, alternative="two-sided",
+                             rng=np.random.default_rng(PERMUTATION_SEED)).pvalue
+    how = "exact" if arrangements <= EXACT_LIMIT else f"Monte Carlo, {EXACT_LIMIT} draws"
+    notes: tuple[str, ...] = ()
+    if c.max() < a.min() or a.max() < c.min():
+        notes = (f"complete separation: the smallest possible two-sided p is "
+                 f"{2.0 / arrangements:.3g} (2 / C({c.size + a.size}, {c.size}))",)
+    perm = _with(perm, test=f"permutation of Mann–Whitney U ({how})", statistic=float(u.statistic),
+                 p_value=float(min(1.0, p)), estimate=shift, better=_better(shift, False), notes=notes)
+    return lr, mw, perm
+
+
+# --------------------------------------------------------------------------------------------
+# H4: spread across learners after convergence
+
+
+def _log_sd_ratio(x: NDArray[np.float64], y: NDArray[np.float64], axis: int = -1) -> NDArray[np.float64]:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.log(np.std(x, axis=axis, ddof=1)) - np.log(np.std(y, axis=axis, ddof=1))
+
+
+def _log_cv_ratio(x: NDArray[np.float64], y: NDArray[np.float64], axis: int = -1) -> NDArray[np.float64]:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cv_x = np.std(x, axis=axis, ddof=1) / np.mean(x, axis=axis)
+        cv_y = np.std(y, axis=axis, ddof=1) / np.mean(y, axis=axis)
+        return np.log(cv_x) - np.log(cv_y)
+
+
+def _permutation_line(line: TestLine, x: NDArray[np.float64], y: NDArray[np.float64], statistic) -> TestLine:  # type: ignore[no-untyped-def]
+    observed = float(statistic(x, y))
+    if not math.isfinite(observed):
+        return _with(line, reason="a condition's spread (or mean) is zero: the log ratio is undefined")
+    res = sps.permutation_test((x, y), statistic, permutation_type="independent", vectorized=True,
+                               n_resamples=EXACT_LIMIT, alternative="two-sided",
+                               rng=np.random.default_rng(PERMUTATION_SEED))
+    arrangements = math.comb(x.size + y.size, x.size)
+    how = "exact" if arrangements <= EXACT_LIMIT else f"Monte Carlo, {EXACT_LIMIT} draws"
+    return _with(line, test=f"{line.test} ({how})", statistic=observed, p_value=float(min(1.0, res.pvalue)),
+                 estimate=observed, better=_better(observed, False))
+
+
+def post_convergence_means(scores: NDArray[np.float64], convergence_unit: int) -> NDArray[np.float64]:
+    """Each learner's mean score over the units ``> convergence_unit``: shape ``(n_learners,)``."""
+    return scores[:, convergence_unit:].mean(axis=1)
+
+
+def spread_lines(c: NDArray[np.float64], a: NDArray[np.float64], convergence_unit: int) -> tuple[TestLine, ...]:
+    """Brown–Forsythe (primary), permutation of the log SD ratio and of the log CV ratio
+    (sensitivity) on the per-learner post-convergence means of the score matrices ``c`` / ``a``
+    (``(n_learners, U)``). Estimates: log(SD+ / SD−) (negative: connected vary less)."""
+    n_units = c.shape[1]
+    mc = post_convergence_means(c, convergence_unit) if convergence_unit < n_units else np.zeros(0)
+    ma = post_convergence_means(a, convergence_unit) if convergence_unit < n_units else np.zeros(0)
+    bf = _line("H4", PRIMARY, "Brown–Forsythe", mc, ma, False, None, statistic_name="W",
+               estimate_name="log(SD+ / SD−) of per-learner means")
+    perm = _line("H4", SENSITIVITY, "permutation of log SD ratio", mc, ma, False, None, statistic_name="log ratio",
+                 estimate_name="log(SD+ / SD−), values centred on their median")
+    cv = _line("H4", SENSITIVITY, "permutation of log CV ratio (scale-free)", mc, ma, False, None,
+               statistic_name="log ratio", estimate_name="log(CV+ / CV−) of per-learner means")
+    if convergence_unit >= n_units:
+        why = f"no unit after the convergence unit {convergence_unit} (U = {n_units})"
+        return tuple(_with(x, reason=why) for x in (bf, perm, cv))
+    if mc.size < 2 or ma.size < 2:
+        why = f"needs at least 2 learners per condition (have {mc.size} / {ma.size})"
+        return tuple(_with(x, reason=why) for x in (bf, perm, cv))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = sps.levene(mc, ma, center="median")
+        ratio = float(_log_sd_ratio(mc, ma))
+    if not math.isfinite(float(res.pvalue)):
+        bf = _with(bf, reason="no spread in either condition (all per-learner means equal within each)")
+    else:
+        bf = _with(bf, statistic=float(res.statistic), p_value=float(res.pvalue), estimate=ratio,
+                   better=_better(ratio, False) if math.isfinite(ratio) else bool(np.std(mc) < np.std(ma)))
+    perm = _permutation_line(perm, mc - np.median(mc), ma - np.median(ma), _log_sd_ratio)
+    cv = _permutation_line(cv, mc, ma, _log_cv_ratio)
+    return bf, perm, cv
+
+
+
+
+def design_text(c: NDArray[np.float64], a: NDArray[np.float64], paired: bool) -> str:
+    """How the conditions are compared: ``"paired on learner id (6 pairs)"`` or
+    ``"independent groups (6 + / 6 −)"``."""
+    if paired:
+        return f"paired on learner id ({c.shape[0]} pairs)"
+    return f"independent groups ({c.shape[0]} + / {a.shape[0]} −)"
+
+
+def pair_rows(conn_ids: list[int], alone_ids: list[int]) -> tuple[list[int], list[int], list[int]]:
+    """Row indices ``(rows_conn, rows_alone, unmatched_ids)`` that align the learners present in both
+    conditions by id (sorted by id); ``unmatched_ids`` are in only one condition and left out of
+    every paired test."""
+    common = sorted(set(conn_ids) & set(alone_ids))
+    rows_c = [conn_ids.index(i) for i in common]
+    rows_a = [alone_ids.index(i) for i in common]
+    unmatched = sorted(set(conn_ids) ^ set(alone_ids))
+    return rows_c, rows_a, unmatched
+
+
+__all__ = ["EXACT_LIMIT", "PERMUTATION_SEED", "benjamini_hochberg", "censored", "design_text", "holm", "kaplan_meier",
+           "location_lines", "pair_rows", "post_convergence_means", "spread_lines", "survival_lines"]
