@@ -71,6 +71,7 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(Path("runs/reproduce"), "--out", help="Output folder (every stage writes inside it)."),
         recordings: Path | None = typer.Option(None, "--recordings", help="Use this recording (CSV/Parquet) instead of simulated pairs."),
         archive: Path | None = typer.Option(None, "--archive", help="Use a published teacher archive's expert demonstrations (.zip)."),
+        algo: str | None = typer.Option(None, "--algo", help="Learner algorithm, overriding the preset's [learners] algo (`conbots algos` lists them)."),
         workers: int = typer.Option(
             min(2, os.cpu_count() or 1), "--workers", min=1, help="Worker processes for the learners (results do not depend on it)."
         ),
@@ -82,7 +83,7 @@ def register(app: typer.Typer) -> None:
 
         if preset is None and config is None:
             preset = "quick"
-        pipeline = load_config(preset, config, recordings=recordings, archive=archive, overrides=task_option_overrides(task_option))
+        pipeline = load_config(preset, config, recordings=recordings, archive=archive, overrides={**task_option_overrides(task_option), **({"learners.algo": algo} if algo else {})})
         console.print(f"[bold]conbots reproduce[/] {escape(pipeline.name)} → {escape(str(out))} ({workers} workers)")
         start = time.perf_counter()
         progress = Progress(

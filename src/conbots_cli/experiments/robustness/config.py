@@ -13,10 +13,8 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from conbots_cli.board.config import CONDITIONS, ConditionName, CouplingConfig, Offset, TaskOptions
-from conbots_cli.runtime.config import StrictModel
+from conbots_cli.learners.config import AlgorithmChoice, LearnerRunConfig
 from conbots_cli.tasks import get_task
-from conbots_cli.learners.a2c import A2CConfig
-from conbots_cli.learners.config import LearnerRunConfig
 
 
 FORMAT = "conbots-robustness"
@@ -86,12 +84,15 @@ def _distinct(name: str, values: Sequence[Any]) -> None:
         raise ValueError(f"{', '.join(map(str, values))}: a {name} is listed twice")
 
 
-class RobustnessConfig(StrictModel):
+class RobustnessConfig(AlgorithmChoice):
     """A robustness grid (file keys = these field names); the defaults are the paper's grid.
 
     Grid axes: ``levels`` × ``noise_types`` × ``conditions`` × ``learners``. Each learner trains
     ``units`` game units (default: the last reported unit) of ``steps_per_unit`` steps on
-    ``train_task`` and is scored at ``report_units`` on each of ``tasks``.
+    ``train_task`` and is scored at ``report_units`` on each of ``tasks``. The learner is ``algo``
+    (default ``a2c``, the paper's) with its hyper-parameters in a table named after it (``[a2c]``,
+    ``[sac]``, …), exactly as in a learner run's config
+    (:class:`~conbots_cli.learners.config.AlgorithmChoice`).
     """
 
     levels: tuple[float, ...] = Field((4.0, 6.0, 8.0, 10.0), description="noise levels: normal σ / uniform radius")
@@ -112,7 +113,6 @@ class RobustnessConfig(StrictModel):
     step_scale: float = Field(1.0, gt=0)
     offset: Offset = "constant"
     paired_seeds: bool = True
-    a2c: A2CConfig = Field(default_factory=A2CConfig)
     task_options: TaskOptions = Field(
         default_factory=dict, description="options per task ([task_options.wesl] placement = 'centre'): training and evaluation episodes"
     )
@@ -212,8 +212,11 @@ class RobustnessConfig(StrictModel):
 
     def to_data(self) -> dict[str, Any]:
         """The config as plain JSON data (for the manifest and the cell jobs); without
-        ``task_options`` when there are none, so grids made before the field keep their digest."""
-        return self.model_dump(mode="json", exclude={"task_options"} if not self.task_options else None)
+        ``task_options`` when there are none, and with ``algo`` only when it is not the default and
+        the chosen algorithm's table only (:meth:`AlgorithmChoice.algorithm_data`), so grids made
+        before these fields keep their digest."""
+        excluded: set[str] = {"algo", "hyperparameters"} | (set() if self.task_options else {"task_options"})
+        return {**self.model_dump(mode="json", exclude=excluded), **self.algorithm_data()}
 
     def resolved(self) -> RobustnessConfig:
         """A copy with every task's evaluation size explicit in ``episodes`` (so that a config that
@@ -252,7 +255,8 @@ class RobustnessConfig(StrictModel):
                 "seed": setting_seed(self.seed, cell.noise_type, cell.level),
                 "save_untrained": False,
                 "paired_seeds": self.paired_seeds,
-                "a2c": self.a2c.model_dump(mode="json"),
+                "algo": self.algo,
+                self.algo: self.params.model_dump(mode="json"),
             }
         )
 
