@@ -2,8 +2,9 @@
 
 Importing the package registers the gymnasium environments ``conbots/Learner-v0`` (the learner is
 the agent, a teacher is attached) and ``conbots/Teacher-v0`` (the teacher is the agent, the
-heuristic learner is attached). Registration is by entry-point string, so ``import conbots_cli``
-does not import the environments' code until ``gymnasium.make`` asks for it.
+heuristic learner is attached), on the factories of :mod:`conbots_cli.tasks.environments` (which
+look the ``task`` up and hand the board its episodes). Registration is by entry-point string, so
+``import conbots_cli`` does not import the environments' code until ``gymnasium.make`` asks for it.
 """
 
 from __future__ import annotations
@@ -24,9 +25,9 @@ def register_environments() -> None:
     import gymnasium
 
     if LEARNER_ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=LEARNER_ENV_ID, entry_point="conbots_cli.board.envs:LearnerEnv")
+        gymnasium.register(id=LEARNER_ENV_ID, entry_point="conbots_cli.tasks.environments:learner_env")
     if TEACHER_ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=TEACHER_ENV_ID, entry_point="conbots_cli.board.envs:TeacherEnv")
+        gymnasium.register(id=TEACHER_ENV_ID, entry_point="conbots_cli.tasks.environments:teacher_env")
 
 
 register_environments()

@@ -1,7 +1,7 @@
 """Tests of the gymnasium environments (``conbots_cli.board.envs``).
 
-The environments only know tasks through the plugin registry; these tests install a tiny FC-like
-plugin of their own (task ``"testfc"``) so they never depend on the real FC plugin being installed.
+The environments take an episode source; :mod:`conbots_cli.tasks.environments` builds them on a
+task of the plugin registry. These tests install a tiny FC-like plugin of their own (task ``"testfc"``) so they never depend on the real FC plugin being installed.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import conbots_cli
 from conbots_cli.board import envs
 from conbots_cli.board import physics
 from conbots_cli.tasks import fc_cursor
+from conbots_cli.tasks.environments import learner_env, task_episodes, teacher_env
 from conbots_cli.runtime.plugins import PROJECT_NAME
 from conbots_cli.tasks import registry as task_registry
 from conbots_cli.tasks import PluginError, TaskHookSpecs, TaskInfo, TaskRegistry, hookimpl
@@ -66,7 +67,7 @@ def _fc_target(step: int, alpha: float = 3.0) -> tuple[float, float]:
 # gymnasium conformance
 
 
-@pytest.mark.parametrize("env_class", [envs.LearnerEnv, envs.TeacherEnv])
+@pytest.mark.parametrize("env_class", [learner_env, teacher_env])
 @pytest.mark.parametrize("noise", ["none", "normal", "uniform-redraw"])
 def test_check_env_passes(env_class, noise):
     env = env_class(task=TASK, noise=noise)
@@ -107,7 +108,7 @@ def _rollout(env, seed, steps=40):
     return np.array(observations), np.array(rewards), np.array(seen)
 
 
-@pytest.mark.parametrize("env_class", [envs.LearnerEnv, envs.TeacherEnv])
+@pytest.mark.parametrize("env_class", [learner_env, teacher_env])
 def test_same_seed_same_rollout_other_seed_differs(env_class):
     first = _rollout(env_class(task=TASK, offset="random"), seed=7)
     second = _rollout(env_class(task=TASK, offset="random"), seed=7)
@@ -118,9 +119,9 @@ def test_same_seed_same_rollout_other_seed_differs(env_class):
 
 
 def test_reset_follows_draw_episode_with_a_fresh_generator():
-    env = envs.LearnerEnv(task=TASK, offset="random", noise="uniform")
+    env = learner_env(task=TASK, offset="random", noise="uniform")
     _, info = env.reset(seed=11)
-    episode, offsets = envs.draw_episode(np.random.default_rng(11), TASK, "random", "uniform", None)
+    episode, offsets = envs.draw_episode(np.random.default_rng(11), task_episodes(TASK, "random"), "uniform", None)
     np.testing.assert_array_equal(env.episode, episode)
     np.testing.assert_array_equal(env.offsets, offsets)
     # draw_episode itself follows the documented order: episode seed first, then the offsets
@@ -141,9 +142,8 @@ def test_reset_follows_draw_episode_with_a_fresh_generator():
 
 def test_info_keys_on_reset_and_step():
     common = {"teacher", "learner", "target", "seen_target", "learner_force", "step"}
-    learner_env = envs.LearnerEnv(task=TASK)
-    teacher_env = envs.TeacherEnv(task=TASK)
-    for env, extra in ((learner_env, "teacher_action"), (teacher_env, "learner_action")):
+    learner, teacher = learner_env(task=TASK), teacher_env(task=TASK)
+    for env, extra in ((learner, "teacher_action"), (teacher, "learner_action")):
         _, info = env.reset(seed=0)
         assert set(info) == common | {extra}
         assert info["step"] == 0
@@ -161,7 +161,7 @@ def test_info_keys_on_reset_and_step():
 
 def test_first_two_steps_by_hand_lh_oracle_no_noise():
     """Connected LH (k_T = 0.6, k_L = 1.8), oracle teacher, noise none, learner action (0.5, −1.5)."""
-    env = envs.LearnerEnv(task=TASK, modality="LH", noise="none")
+    env = learner_env(task=TASK, modality="LH", noise="none")
     target = np.array([[31.0, 30.0], [34.0, 28.0], [40.0, 40.0]])
     observation, info = env.reset(seed=0, options={"target": target})
     np.testing.assert_allclose(observation, np.array([30, 30, 30, 30, 31, 30]) / 60, rtol=1e-6)
@@ -197,7 +197,7 @@ def test_first_two_steps_by_hand_lh_oracle_no_noise():
 
 def test_first_step_on_the_fc_episode_by_hand():
     """FC constant offset, connected HH, oracle, noise none, learner action (−2, 2)."""
-    env = envs.LearnerEnv(task=TASK, modality="HH", noise="none")
+    env = learner_env(task=TASK, modality="HH", noise="none")
     env.reset(seed=3)
     observation, reward, _, _, info = env.step(np.array([-2.0, 2.0], dtype=np.float32))
     assert tuple(info["teacher"]) == (31.0, 30.0)
@@ -209,7 +209,7 @@ def test_first_step_on_the_fc_episode_by_hand():
 
 
 def test_not_connected_removes_forces_and_step_scale_scales_the_learner():
-    env = envs.LearnerEnv(task=TASK, connected=False, noise="none", step_scale=0.5)
+    env = learner_env(task=TASK, connected=False, noise="none", step_scale=0.5)
     target = np.array([[31.0, 30.0], [40.0, 30.0], [40.0, 30.0]])
     env.reset(options={"target": target})
     env.step(np.array([2.0, 0.0], dtype=np.float32))
@@ -228,7 +228,7 @@ def test_custom_teacher_callable_sees_the_true_target():
         seen.append(np.array(observation))
         return [0.0, 0.0]
 
-    env = envs.LearnerEnv(task=TASK, teacher=teacher, noise="normal", noise_level=10.0)
+    env = learner_env(task=TASK, teacher=teacher, noise="normal", noise_level=10.0)
     observation, info = env.reset(seed=5)
     env.step(np.zeros(2, dtype=np.float32))
     assert seen[0].shape == (6,)
@@ -243,7 +243,7 @@ def test_custom_teacher_callable_sees_the_true_target():
 
 def test_truncates_exactly_at_T_and_target_stays_at_the_last_row():
     target = np.column_stack([np.linspace(20, 40, 5), np.full(5, 30.0)])
-    env = envs.LearnerEnv(task=TASK, noise="none")
+    env = learner_env(task=TASK, noise="none")
     env.reset(options={"target": target})
     flags = []
     for _ in range(5):
@@ -257,7 +257,7 @@ def test_truncates_exactly_at_T_and_target_stays_at_the_last_row():
 
 
 def test_fc_episode_is_250_steps_and_max_steps_caps_it():
-    env = envs.TeacherEnv(task=TASK, noise="none")
+    env = teacher_env(task=TASK, noise="none")
     env.reset(seed=0)
     steps = 0
     truncated = False
@@ -266,14 +266,14 @@ def test_fc_episode_is_250_steps_and_max_steps_caps_it():
         assert not terminated
         steps += 1
     assert steps == fc_cursor.FC_EPISODE_STEPS
-    capped = envs.LearnerEnv(task=TASK, max_steps=10)
+    capped = learner_env(task=TASK, max_steps=10)
     capped.reset(seed=0)
     results = [capped.step(np.zeros(2, dtype=np.float32))[3] for _ in range(10)]
     assert results == [False] * 9 + [True]
 
 
 def test_options_target_is_used_and_validated():
-    env = envs.LearnerEnv(task=TASK, noise="none")
+    env = learner_env(task=TASK, noise="none")
     target = np.array([[10.0, 50.0], [12.0, 48.0], [14.0, 46.0]])
     _, info = env.reset(options={"target": target})
     np.testing.assert_array_equal(info["target"], [10.0, 50.0])
@@ -290,7 +290,7 @@ def test_options_target_is_used_and_validated():
 
 
 def test_teacher_env_heuristic_learner_and_diagnostic_reward():
-    env = envs.TeacherEnv(task=TASK, connected=False, noise="none")
+    env = teacher_env(task=TASK, connected=False, noise="none")
     target = np.array([[56.0, 30.0]] * 30)  # out of reach in 10 steps of at most 2 units
     env.reset(seed=1, options={"target": target})
     steps = set()
@@ -305,7 +305,7 @@ def test_teacher_env_heuristic_learner_and_diagnostic_reward():
 
 
 def test_teacher_env_is_coupled_by_default():
-    env = envs.TeacherEnv(task=TASK, modality="HL", noise="none")
+    env = teacher_env(task=TASK, modality="HL", noise="none")
     env.reset(seed=0, options={"target": np.array([[31.0, 30.0], [31.0, 30.0], [31.0, 30.0]])})
     env.step(np.array([2.0, 2.0], dtype=np.float32))
     _, _, _, _, info = env.step(np.zeros(2, dtype=np.float32))
@@ -334,22 +334,22 @@ def test_teacher_env_is_coupled_by_default():
 )
 def test_bad_kwargs_raise_value_error(kwargs, message):
     with pytest.raises(ValueError, match=message):
-        envs.LearnerEnv(task=TASK, **kwargs)
+        learner_env(task=TASK, **kwargs)
 
 
 def test_unknown_task_is_a_plugin_error_naming_it():
     with pytest.raises(PluginError, match="nosuchtask"):
-        envs.TeacherEnv(task="nosuchtask")
+        teacher_env(task="nosuchtask")
 
 
 def test_bad_actions_raise_value_error():
-    env = envs.LearnerEnv(task=TASK)
+    env = learner_env(task=TASK)
     env.reset(seed=0)
     with pytest.raises(ValueError, match="expected 2 numbers"):
         env.step(np.zeros(3))
     with pytest.raises(ValueError, match="NaN"):
         env.step(np.array([np.nan, 0.0]))
-    broken = envs.LearnerEnv(task=TASK, teacher=lambda observation: [1.0, 2.0, 3.0])
+    broken = learner_env(task=TASK, teacher=lambda observation: [1.0, 2.0, 3.0])
     broken.reset(seed=0)
     with pytest.raises(ValueError, match="teacher action"):
         broken.step(np.zeros(2))
@@ -363,7 +363,7 @@ def test_real_fc_plugin_if_installed(monkeypatch):
         pytest.skip(f"installed plugins do not load: {exc}")
     if "fc" not in registry:
         pytest.skip("the FC plugin is not installed")
-    env = envs.LearnerEnv()  # all defaults: task "fc"
+    env = learner_env()  # all defaults: task "fc"
     check_env(env, skip_render_check=True)
     env.reset(seed=0)
     assert env.episode.shape == (fc_cursor.FC_EPISODE_STEPS, 2)

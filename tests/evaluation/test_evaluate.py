@@ -14,9 +14,10 @@ import torch
 
 from conbots_cli.board import physics
 from conbots_cli.tasks import get_task
+from conbots_cli.tasks.environments import learner_env
 from conbots_cli.cli import main
 from conbots_cli.board.config import NoiseConfig
-from conbots_cli.board.envs import LearnerEnv, draw_episode
+from conbots_cli.board.envs import draw_episode
 from conbots_cli.evaluation.episodes import EvaluationSettings, episode_seed, evaluation_set
 from conbots_cli.evaluation.rollout import rollout_episodes, sequential_paths
 from conbots_cli.evaluation.run_evaluation import evaluate_run
@@ -94,7 +95,7 @@ def test_batched_rollout_equals_stepping_the_environment(connected):
         stiffness=physics.MODALITIES["LH"], connected=connected, step_scale=1.0,
     )
     for index, state in enumerate(states):
-        env = LearnerEnv(task="fc", modality="LH", connected=connected, noise="normal", noise_level=16.0, teacher=teacher)
+        env = learner_env(task="fc", modality="LH", connected=connected, noise="normal", noise_level=16.0, teacher=teacher)
         single = MeanPolicy.from_state_dicts([state])
         sequential = sequential_paths(env, single, evaluation.episodes, evaluation.seeds)
         for episode in range(len(evaluation.episodes)):
@@ -114,7 +115,7 @@ def test_batched_rollout_groups_episodes_of_different_lengths():
     episodes = [fc.episodes[0][:40], letters.episodes[0], fc.episodes[1][:90], letters.episodes[1], fc.episodes[2][:40]]
     seeds = [11, 12, 13, 14, 15]
     offsets = [
-        draw_episode(np.random.default_rng(seed), "fc", "constant", "uniform", 4.0, target=episode)[1]
+        draw_episode(np.random.default_rng(seed), None, "uniform", 4.0, target=episode)[1]
         for episode, seed in zip(episodes, seeds)
     ]
     policy = MeanPolicy.from_state_dicts([state])
@@ -122,7 +123,7 @@ def test_batched_rollout_groups_episodes_of_different_lengths():
         policy, OracleTeacher(), episodes, offsets, stiffness=physics.MODALITIES["HL"], connected=True, step_scale=0.5
     )
     assert [path.shape[1] for path in batched] == [40, 72, 90, 72, 40]
-    env = LearnerEnv(task="fc", modality="HL", connected=True, noise="uniform", noise_level=4.0, step_scale=0.5)
+    env = learner_env(task="fc", modality="HL", connected=True, noise="uniform", noise_level=4.0, step_scale=0.5)
     sequential = sequential_paths(env, policy, episodes, seeds)
     for index in range(len(episodes)):
         np.testing.assert_array_equal(batched[index][0], sequential[index])
@@ -138,7 +139,7 @@ def test_batched_rollout_with_the_published_teacher_equals_the_environment():
     batched = rollout_episodes(
         policy, teacher, evaluation.episodes, evaluation.offsets, stiffness=physics.MODALITIES["HH"], connected=True
     )
-    env = LearnerEnv(task="wesl", modality="HH", connected=True, noise="normal", noise_level=16.0, teacher=teacher)
+    env = learner_env(task="wesl", modality="HH", connected=True, noise="normal", noise_level=16.0, teacher=teacher)
     sequential = sequential_paths(env, policy, evaluation.episodes, evaluation.seeds)
     for episode in range(4):
         np.testing.assert_array_equal(batched[episode][0], sequential[episode])

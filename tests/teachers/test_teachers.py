@@ -11,7 +11,7 @@ import numpy as np
 import pluggy
 import pytest
 
-from conbots_cli.board import envs
+from conbots_cli.tasks.environments import learner_env
 from conbots_cli.board import physics
 from conbots_cli.tasks import fc_cursor
 from conbots_cli.runtime.plugins import PROJECT_NAME
@@ -213,7 +213,7 @@ def test_hh_teacher_keeps_itself_near_the_fc_target(test_task):
     """The HH teacher attached to the learner env (HH springs) for one 250-step FC episode, with the
     heuristic learner that it was trained beside: the teacher stays within a few units."""
     teacher = teachers.load_archive_teacher(HH_ARCHIVE)
-    env = envs.LearnerEnv(task=test_task, modality="HH", teacher=teacher)
+    env = learner_env(task=test_task, modality="HH", teacher=teacher)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
     distances, truncated = [], False

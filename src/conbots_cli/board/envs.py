@@ -9,6 +9,12 @@ or a teacher directory reads files, which is the job of :mod:`conbots_cli.teache
 the board). Callers resolve first (``LearnerEnv(teacher=resolve_teacher(spec))``); no caller passed
 a string, so accepting objects only keeps the board free of upward imports without a resolver
 registry.
+
+Tasks are passed the same way: the environments take an *episode source* (``episode_source``, a
+callable ``episode seed → (T, 2)`` target rows, board units), never a task name; the task lookup is
+:mod:`conbots_cli.tasks.environments` (a stage above the board), whose :func:`learner_env` /
+:func:`teacher_env` build the environments from ``task=``, ``offset=``, ``task_options=`` and on
+which the gymnasium ids are registered.
 * :class:`TeacherEnv` (``conbots/Teacher-v0``): the teacher is the agent; the heuristic learner
   :func:`physics.heuristic_learner_action` is attached, coupled unless ``connected=False``.
 
@@ -22,7 +28,8 @@ Reset order (a batched evaluator reproduces an episode exactly by following it w
 1. ``super().reset(seed=seed)``; ``rng = self.np_random``.
 2. (a) If ``options["target"]`` (a ``(T, 2)`` array) is given, that is the episode; else
    ``episode_seed = int(rng.integers(2**31 - 1))`` and the episode is
-   ``task.episodes("train", 1, episode_seed, {"offset": offset})[0]``.
+   ``episode_source(episode_seed)`` (for a task: ``task.episodes("train", 1, episode_seed,
+   {"offset": offset})[0]``, :class:`conbots_cli.tasks.environments.TaskEpisodes`).
    (b) ``offsets = physics.noise_offsets(noise, level, rng, T)``: row t is the noise on the view of
    episode row t (zeros, and no draws, for ``noise="none"``).
    (c) ``state = physics.reset_pairs(episode[0:1], offsets[0:1])``.
@@ -60,11 +67,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from conbots_cli.board import physics
 from conbots_cli.board.observation import encode_observation
-from conbots_cli.tasks import Task, get_task
 from conbots_cli.board.teacher_interface import BatchTeacher, OracleTeacher
 
 FloatArray = NDArray[np.float64]
 TeacherLike = BatchTeacher | Callable[[NDArray[np.float64]], ArrayLike]
+EpisodeSource = Callable[[int], ArrayLike]
+"""``source(episode_seed)`` → one episode's target rows ``(T, 2)``, board units (T ≥ 2)."""
 
 EPISODE_SEED_BOUND = 2**31 - 1
 """Episode seeds are drawn as ``int(rng.integers(EPISODE_SEED_BOUND))``."""
@@ -84,35 +92,28 @@ def check_target(target: ArrayLike) -> FloatArray:
     return array
 
 
-def episode_options(offset: str | float, task_options: Mapping[str, Any] | None) -> dict[str, Any]:
-    """The options of a task's episodes hook: ``task_options`` when given, else the FC offset alone."""
-    return dict(task_options) if task_options is not None else {"offset": offset}
-
-
 def draw_episode(
     rng: np.random.Generator,
-    task: Task | str,
-    offset: str | float,
+    episode_source: EpisodeSource | None,
     noise: str,
     level: float | None,
     target: ArrayLike | None = None,
-    task_options: Mapping[str, Any] | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Draw one episode and its noise in the environments' reset order (module docstring, 2a–b).
 
     Returns ``(episode, offsets)``, both ``(T, 2)`` float64 in board units: the target rows and the
-    visual noise Ψ̃ − Ψ added to each row's view. With ``target`` given, no episode seed is drawn.
-    ``level`` ``None`` means the noise kind's default (:data:`physics.DEFAULT_NOISE_LEVEL`).
-    ``task_options``: the task's options (``EnvConfig.options_for``); without it ``{"offset": offset}``.
+    visual noise Ψ̃ − Ψ added to each row's view. With ``target`` given, no episode seed is drawn
+    and ``episode_source`` is not used (it may be ``None``); otherwise the episode is
+    ``episode_source(episode_seed)``. ``level`` ``None`` means the noise kind's default
+    (:data:`physics.DEFAULT_NOISE_LEVEL`).
     """
     if target is not None:
         episode = check_target(target)
+    elif episode_source is None:
+        raise ValueError("no episode source: pass episode_source= or reset(options={'target': ...})")
     else:
-        resolved = get_task(task) if isinstance(task, str) else task
         episode_seed = int(rng.integers(EPISODE_SEED_BOUND))
-        episode = np.asarray(
-            resolved.episodes("train", 1, episode_seed, episode_options(offset, task_options))[0], dtype=np.float64
-        )
+        episode = np.asarray(episode_source(episode_seed), dtype=np.float64)
     offsets = physics.noise_offsets(noise, level, rng, episode.shape[0])
     return episode, offsets
 
@@ -149,15 +150,13 @@ class _PairEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def __init__(
         self,
         *,
-        task: str = "fc",
+        episode_source: EpisodeSource | None = None,
         modality: str | None = None,
         stiffness: tuple[float, float] | physics.Stiffness | None = None,
         connected: bool = True,
         noise: str = "normal",
         noise_level: float | None = None,
         step_scale: float = 1.0,
-        offset: str | float = "constant",
-        task_options: Mapping[str, Any] | None = None,
         max_steps: int | None = None,
         render_mode: str | None = None,
     ) -> None:
@@ -170,10 +169,10 @@ class _PairEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.connected = bool(connected)
         self.noise = noise
         self.step_scale = float(step_scale)
-        self.offset = offset
-        self.task_options = None if task_options is None else dict(task_options)
         self.max_steps = None if max_steps is None else int(max_steps)
-        self.task = get_task(task)
+        if episode_source is not None and not callable(episode_source):
+            raise ValueError(f"episode_source {episode_source!r}: expected a callable mapping an episode seed to (T, 2) rows")
+        self.episode_source = episode_source
         self.render_mode = None
         self.observation_space = spaces.Box(0.0, 1.0, shape=(6,), dtype=np.float32)
         self.action_space = spaces.Box(
@@ -205,7 +204,7 @@ class _PairEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         super().reset(seed=seed)
         target = None if options is None else options.get("target")
         self.episode, self.offsets = draw_episode(
-            self.np_random, self.task, self.offset, self.noise, self.noise_level, target, self.task_options
+            self.np_random, self.episode_source, self.noise, self.noise_level, target
         )
         self._state = physics.reset_pairs(self.episode[0:1], self.offsets[0:1])
         self._done = False
@@ -267,12 +266,13 @@ class _PairEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 class LearnerEnv(_PairEnv):
     """The learner is the agent; a teacher is attached (``conbots/Learner-v0``).
 
-    Keyword arguments: ``task`` (plugin task name, default ``"fc"``), ``modality`` (HH, LL, HL, LH;
-    default LH) or ``stiffness`` (teacher, learner), ``connected`` (default True), ``noise``
-    (normal, uniform, uniform-redraw, none; default normal), ``noise_level`` (default per kind),
-    ``step_scale`` (the learner's mitigation factor c, default 1), ``offset`` (task option, default
-    ``"constant"``), ``task_options`` (the task's whole options dict, overriding ``offset``), ``max_steps`` (optional cap on the episode length) and ``teacher``: a
-    :class:`~conbots_cli.board.teacher_interface.BatchTeacher` or any callable mapping the teacher's
+    Keyword arguments: ``episode_source`` (``episode seed → (T, 2)`` target rows; without it every
+    reset needs ``options={"target": ...}``; for a task's episodes build the environment with
+    :func:`conbots_cli.tasks.environments.learner_env`), ``modality`` (HH, LL, HL, LH; default LH)
+    or ``stiffness`` (teacher, learner), ``connected`` (default True), ``noise`` (normal, uniform,
+    uniform-redraw, none; default normal), ``noise_level`` (default per kind), ``step_scale`` (the
+    learner's mitigation factor c, default 1), ``max_steps`` (optional cap on the episode length)
+    and ``teacher``: a :class:`~conbots_cli.board.teacher_interface.BatchTeacher` or any callable mapping the teacher's
     observation ``(6,)`` to 2 numbers (resolve a spec string with
     :func:`conbots_cli.teachers.resolve_teacher` first); default the oracle. The teacher always
     observes the true target.
@@ -341,4 +341,4 @@ class TeacherEnv(_PairEnv):
         return self._observation(seen=False), reward, False, truncated, info
 
 
-__all__ = ["EPISODE_SEED_BOUND", "LearnerEnv", "TeacherEnv", "check_target", "draw_episode"]
+__all__ = ["EPISODE_SEED_BOUND", "EpisodeSource", "LearnerEnv", "TeacherEnv", "check_target", "draw_episode"]

@@ -122,7 +122,7 @@ def evaluation_set(task: Task, settings: EvaluationSettings, offset: str | float
     for index, target in enumerate(targets):
         seed = episode_seed(settings.seed, task.name, index)
         episode, noise = draw_episode(
-            np.random.default_rng(seed), task, offset, settings.noise.kind, settings.noise.effective_level, target=target
+            np.random.default_rng(seed), None, settings.noise.kind, settings.noise.effective_level, target=target
         )
         episodes.append(episode)
         offsets.append(noise)

@@ -30,6 +30,7 @@ from conbots_cli.learners.config import LearnerRunConfig
 from conbots_cli.learners.protocol import Learner
 from conbots_cli.learners.seeds import derive_seed, torch_threads
 from conbots_cli.runtime import runs
+from conbots_cli.tasks.environments import learner_env
 from conbots_cli.teachers import resolve_teacher
 
 PROGRESS_EVERY = 250
@@ -113,7 +114,7 @@ def make_env(config: LearnerRunConfig, condition: str, teacher: Any) -> LearnerE
     """The :class:`~conbots_cli.board.envs.LearnerEnv` of ``condition`` with ``teacher`` attached."""
     env = config.env
     try:
-        return LearnerEnv(
+        return learner_env(
             task=env.task,
             modality=env.coupling.modality,
             stiffness=env.coupling.stiffness,

@@ -94,7 +94,7 @@ def rollout_teacher(
     stiffness = env.coupling.resolve()
     rngs = [np.random.default_rng(int(seed)) for seed in seeds]
     drawn = [
-        draw_episode(rng, env.task, env.offset, env.noise.kind, env.noise.effective_level, target=target)
+        draw_episode(rng, None, env.noise.kind, env.noise.effective_level, target=target)
         for rng, target in zip(rngs, targets)
     ]
     results: list[Rollout | None] = [None] * len(targets)

@@ -11,8 +11,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from conbots_cli.board import physics
-from conbots_cli.board.envs import TeacherEnv
 from conbots_cli.board.observation import decode_observation
+from conbots_cli.tasks.environments import teacher_env
 from conbots_cli.data.expert import ExpertDataset
 from conbots_cli.errors import ConbotsError
 
@@ -61,11 +61,11 @@ def expert_target_paths(expert: ExpertDataset) -> list[FloatArray]:
 
 
 def make_teacher_env(config: TeacherTrainingConfig, expert: ExpertDataset) -> gym.Env:
-    """The generator's environment: :class:`TeacherEnv` from ``config.env``, optionally replaying
+    """The generator's environment: :class:`~conbots_cli.board.envs.TeacherEnv` from ``config.env``, optionally replaying
     expert target paths, with its reward zeroed."""
     env_config = config.env
     try:
-        env: gym.Env = TeacherEnv(
+        env: gym.Env = teacher_env(
             task=env_config.task,
             modality=env_config.coupling.modality,
             stiffness=env_config.coupling.stiffness,
