@@ -19,6 +19,7 @@ from conbots_cli.runtime.config import build_config
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.executors import SerialExecutor
 from conbots_cli.analysis.paper_numbers import ROBUSTNESS_SUMMARY
+from conbots_cli.analysis.robustness_tables import make_row, paper_reference, summarize
 from conbots_cli.experiments.robustness import (
     Cell,
     CellJob,
@@ -26,12 +27,9 @@ from conbots_cli.experiments.robustness import (
     SweepLayout,
     cell_seeds,
     config_digest,
-    make_row,
-    paper_reference,
     run_cell,
     run_sweep,
     setting_seed,
-    summarize,
 )
 
 TABLES = ("robustness.json", "robustness.csv", "robustness.md")

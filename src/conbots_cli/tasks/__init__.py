@@ -1,46 +1,35 @@
-"""Tasks: the public API task plugins import (``from conbots_cli.tasks import hookimpl, TaskInfo,
-Score, score_absolute``).
+"""Tasks: the package's public API, what task plugins and the other stages import (``from
+conbots_cli.tasks import hookimpl, TaskInfo, Score, score_absolute``); everything else is imported
+from the module that defines it.
 
 * the plugin contract, whose hook specifications are its documentation:
   :mod:`conbots_cli.tasks.hookspecs` (:class:`TaskInfo`, :class:`Score`, :class:`TaskFigureInput`);
 * the registry of installed tasks with validation of everything a plugin returns:
   :mod:`conbots_cli.tasks.registry` (:func:`get_task`, :func:`get_registry`, :class:`Task`);
-* the scoring rules plugins build on: :mod:`conbots_cli.tasks.scoring`.
+* the scoring rules plugins build on: :mod:`conbots_cli.tasks.scoring` (``score_absolute``,
+  ``score_shape`` here; the rest from the module).
 """
 
-from conbots_cli.runtime.plugins import ENTRY_POINT_GROUP, PluginError, hookimpl, hookspec
-from conbots_cli.tasks.hookspecs import Purpose, Score, TaskFigureInput, TaskHookSpecs, TaskInfo
+from conbots_cli.runtime.plugins import ENTRY_POINT_GROUP, PluginError, hookimpl
+from conbots_cli.tasks.hookspecs import Score, TaskFigureInput, TaskHookSpecs, TaskInfo
 from conbots_cli.tasks.registry import Task, TaskRegistry, get_registry, get_task, make_plugin_manager
 from conbots_cli.tasks import scoring
-from conbots_cli.tasks.scoring import (
-    frechet_distance,
-    procrustes_align,
-    score_absolute,
-    score_shape,
-    similarity_from_distance,
-    target_radius,
-)
+from conbots_cli.tasks.scoring import score_absolute, score_shape
 
 __all__ = [
     "ENTRY_POINT_GROUP",
     "PluginError",
-    "Purpose",
     "Score",
     "Task",
     "TaskFigureInput",
     "TaskHookSpecs",
     "TaskInfo",
     "TaskRegistry",
-    "frechet_distance",
     "get_registry",
     "get_task",
     "hookimpl",
-    "hookspec",
     "make_plugin_manager",
-    "procrustes_align",
     "score_absolute",
     "score_shape",
     "scoring",
-    "similarity_from_distance",
-    "target_radius",
 ]

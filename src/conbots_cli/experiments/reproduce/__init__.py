@@ -10,7 +10,7 @@ inside ``OUT``::
     3 teacher     a teacher algorithm, GAIL by default (conbots_cli.teachers.training.train_teacher) + its card
                                                                     OUT/teacher/ (teacher/, snapshots/, teacher-card.json)
     4 learners    learners connected / alone (conbots_cli.learners.training) OUT/run/ (manifest.json, learners/)
-    5 evaluate    every snapshot on each task (conbots_cli.evaluation.evaluate) OUT/run/scores.parquet, paths/
+    5 evaluate    every snapshot on each task (conbots_cli.evaluation.run_evaluation) OUT/run/scores.parquet, paths/
     6 report      H1–H4, tables, figures (conbots_cli.reporting.report)       OUT/report/
 
 Resuming and reuse
@@ -30,6 +30,9 @@ Config and presets
 (a ≈ 10 minute end-to-end run on a 2-core machine) and ``paper`` (the paper's protocol) are TOML
 files shipped in ``conbots_cli/experiments/presets/`` (``examples/quick.toml`` and
 ``examples/paper.toml`` link to them); ``--config FILE`` runs a custom one.
+
+This ``__init__`` is the package's public API (:func:`run_pipeline`, the config and its loaders,
+the stage names and results); the stage configs are imported from :mod:`.config`.
 """
 
 from __future__ import annotations
@@ -39,18 +42,7 @@ from pathlib import Path
 
 from conbots_cli.errors import ConbotsError
 from conbots_cli.experiments.reproduce import stages
-from conbots_cli.experiments.reproduce.config import (
-    EvaluationStageConfig,
-    LearnersStageConfig,
-    RecordingsConfig,
-    ReportStageConfig,
-    ReproduceConfig,
-    TeacherStageConfig,
-    load_config,
-    preset_config,
-    preset_names,
-    teacher_kinds,
-)
+from conbots_cli.experiments.reproduce.config import ReproduceConfig, load_config, preset_config, preset_names
 from conbots_cli.experiments.reproduce.pipeline import (
     REPRODUCE_FORMAT,
     STAGES,
@@ -109,18 +101,12 @@ def run_pipeline(
 
 __all__ = [
     "CARD_FILE",
-    "EvaluationStageConfig",
-    "LearnersStageConfig",
     "PRESETS",
     "PipelineResult",
     "PipelineUI",
-    "RecordingsConfig",
-    "ReportStageConfig",
     "ReproduceConfig",
     "STAGES",
-    "TeacherStageConfig",
     "load_config",
     "preset_config",
     "run_pipeline",
-    "teacher_kinds",
 ]

@@ -9,9 +9,9 @@ Cells
 -----
 The grid's unit of work is a **cell**: one learner (a seed) in one condition under one noise
 setting (type, level). A cell trains one A2C learner on the training task (FC) for ``units`` game
-units of ``steps_per_unit`` steps with the stage functions of :mod:`conbots_cli.learners.training`, keeps
+units of ``steps_per_unit`` steps with the stage functions of :mod:`conbots_cli.learners.a2c`, keeps
 its policy at each reported unit, and scores those policies on every task's evaluation episodes
-with the batched evaluator of :mod:`conbots_cli.evaluation.evaluate` (the learner sees the cell's noise while
+with the batched evaluator of :mod:`conbots_cli.evaluation.rollout` (the learner sees the cell's noise while
 evaluated, as in training). Cells are independent: :func:`run_cell` needs nothing but a
 :class:`CellJob` and returns plain JSON data, so any :mod:`~conbots_cli.runtime.executors` executor can run
 them anywhere (a Ray worker needs no shared file system for the results; the driver writes them).
@@ -23,7 +23,7 @@ the grid's extent or the order of execution:
 
 * the *setting seed* of (noise type, level) is ``SeedSequence(seed, spawn_key=(code(type),
   code(level)))`` (:func:`setting_seed`; ``code`` = the first 4 bytes of a SHA-256);
-* the learner's seeds are :func:`conbots_cli.learners.training.chain_seeds` of a learner run with that
+* the learner's seeds are :func:`conbots_cli.learners.seeds.chain_seeds` of a learner run with that
   setting seed: a cell is bit for bit learner ``i`` of ``conbots train-learner --seed <setting
   seed> --noise <type> --noise-level <level>`` (recorded in each cell file), evaluated as
   ``conbots evaluate --eval-noise <type> --eval-noise-level <level>`` would (tested);
@@ -51,7 +51,9 @@ Modules
 score one cell), :mod:`.folder` (the output folder, a :class:`~conbots_cli.runtime.run_folder.RunFolder`),
 :mod:`.tables` (rows and ``robustness.json``; the Tables 4–5 arithmetic is
 :mod:`conbots_cli.analysis.robustness_tables`), :mod:`.render` (Markdown, heat map, scores table,
-reading them back for ``conbots report``) and :mod:`.sweep` (:func:`run_sweep`).
+reading them back for ``conbots report``) and :mod:`.sweep` (:func:`run_sweep`). This ``__init__``
+is the package's public API (the sweep, its config and cells); everything else is imported from
+the module that defines it.
 
 Improvement
 -----------
@@ -67,85 +69,20 @@ sample SD is in the JSON too), the minimum and the maximum of both.
 
 from __future__ import annotations
 
-from conbots_cli.analysis.robustness_tables import RELATIVE_FLOOR, ROW_FIELDS, Row, make_row, paper_reference, summarize
-from conbots_cli.experiments.robustness.cells import (
-    CellJob,
-    cell_seeds,
-    config_digest,
-    evaluation_settings,
-    identity,
-    run_cell,
-    score_policies,
-)
-from conbots_cli.experiments.robustness.config import (
-    CELL_FORMAT,
-    CONDITION_TITLES,
-    Cell,
-    FORMAT,
-    GRID_NOISE_TYPES,
-    OUTPUT_FILES,
-    SCOPE_FIELDS,
-    TABLES_FORMAT,
-    RobustnessConfig,
-    level_text,
-    setting_seed,
-)
-from conbots_cli.experiments.robustness.folder import SweepLayout, build_manifest, prepare_folder, read_cell, read_manifest
-from conbots_cli.experiments.robustness.render import (
-    heatmap_figure,
-    load_tables,
-    markdown,
-    report_section,
-    summary_lines,
-    write_scores,
-    write_tables,
-)
-from conbots_cli.experiments.robustness.sweep import SweepSummary, run_sweep, teacher_identity
-from conbots_cli.experiments.robustness.tables import DEFINITIONS, build_rows, cell_score, rows_csv, tables_data
+from conbots_cli.experiments.robustness.cells import CellJob, cell_seeds, config_digest, run_cell
+from conbots_cli.experiments.robustness.config import Cell, RobustnessConfig, setting_seed
+from conbots_cli.experiments.robustness.folder import SweepLayout
+from conbots_cli.experiments.robustness.sweep import SweepSummary, run_sweep
 
 __all__ = [
-    "CELL_FORMAT",
-    "CONDITION_TITLES",
-    "FORMAT",
     "Cell",
     "CellJob",
-    "DEFINITIONS",
-    "GRID_NOISE_TYPES",
-    "OUTPUT_FILES",
-    "RELATIVE_FLOOR",
-    "ROW_FIELDS",
     "RobustnessConfig",
-    "Row",
-    "SCOPE_FIELDS",
     "SweepLayout",
     "SweepSummary",
-    "TABLES_FORMAT",
-    "build_manifest",
-    "build_rows",
-    "cell_score",
     "cell_seeds",
     "config_digest",
-    "evaluation_settings",
-    "heatmap_figure",
-    "identity",
-    "level_text",
-    "load_tables",
-    "make_row",
-    "markdown",
-    "paper_reference",
-    "prepare_folder",
-    "read_cell",
-    "read_manifest",
-    "report_section",
-    "rows_csv",
     "run_cell",
     "run_sweep",
-    "score_policies",
     "setting_seed",
-    "summarize",
-    "summary_lines",
-    "tables_data",
-    "teacher_identity",
-    "write_scores",
-    "write_tables",
 ]
