@@ -9,7 +9,7 @@ noise 16) with the teacher attached; the teacher defaults to the published HH ar
 ``../shared/reference/sax-eaai24/HH_teacher.zip`` exists, else the oracle. Both timings include
 drawing nothing: the evaluation episodes and their noise are made once, before timing.
 
-* batched: :func:`conbots_cli.evaluation.evaluate.rollout_episodes` — all episodes in one batch, one policy
+* batched: :func:`conbots_cli.evaluation.rollout.rollout_episodes` — all episodes in one batch, one policy
   evaluation and one ``teacher.act`` per step;
 * plain loop: for each episode ``env.reset(seed, options={"target": episode})`` then, per step,
   ``model.predict(obs, deterministic=True)`` and ``env.step`` on ``conbots/Learner-v0``.

@@ -3,7 +3,7 @@ Markdown and HTML.
 
 Input: a learner run folder written by ``conbots train-learner`` and ``conbots evaluate``
 (:mod:`conbots_cli.runtime.runs`): ``RUN/manifest.json``, the tidy table ``RUN/scores.parquet`` (or
-``scores.csv``; columns :data:`conbots_cli.evaluation.evaluate.SCORE_COLUMNS`),
+``scores.csv``; columns :data:`conbots_cli.evaluation.scores.SCORE_COLUMNS`),
 ``RUN/paths/<task>-<coupling>.npz`` (the learners' paths) and
 ``RUN/evaluations/<task>-<coupling>/settings.json``.
 

@@ -7,7 +7,7 @@ pipeline decides itself, so no field is restated here:
   ``snapshots``, ``seed``, ``eval_episodes``, ``[teacher.gail]``) plus the pipeline's ``kind`` and
   teacher-card settings; its board (``env``) is the pipeline's modality
   (:meth:`TeacherStageConfig.training_config`);
-* ``[learners]`` is a :class:`~conbots_cli.learners.training.LearnerRunConfig` whose board fields
+* ``[learners]`` is a :class:`~conbots_cli.learners.config.LearnerRunConfig` whose board fields
   may be written flat (``noise``, ``step_scale``, ``offset``, ``task``, ``task_options``, as the
   preset files do) and whose teacher and modality come from the pipeline
   (:meth:`LearnersStageConfig.run_config`);

@@ -30,7 +30,7 @@ from conbots_cli.teachers import resolve_teacher, teacher_checksum
 
 def cell_seeds(config: RobustnessConfig, cell: Cell) -> dict[str, Any]:
     """Every seed of ``cell``: ``setting`` (the learner run's seed), ``init`` and per unit
-    ``torch``/``env`` (:func:`conbots_cli.learners.training.chain_seeds`), and ``eval``."""
+    ``torch``/``env`` (:func:`conbots_cli.learners.seeds.chain_seeds`), and ``eval``."""
     learner_config = config.learner_config(cell)
     return {"setting": learner_config.seed, **chain_seeds(learner_config, cell.learner, cell.condition), "eval": config.eval_seed}
 
@@ -74,7 +74,7 @@ def _evaluation_set(task: Task, settings: Any, offset: str | float) -> Any:
 
 
 def evaluation_settings(config: RobustnessConfig, task: Task, cell: Cell) -> Any:
-    """The :class:`~conbots_cli.evaluation.evaluate.EvaluationSettings` of ``cell`` on ``task``: the cell's
+    """The :class:`~conbots_cli.evaluation.episodes.EvaluationSettings` of ``cell`` on ``task``: the cell's
     noise for the learner's view, ``config.eval_coupling``, ``config.eval_seed``."""
     return EvaluationSettings(
         task=task.name,

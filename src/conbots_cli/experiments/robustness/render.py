@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from conbots_cli.analysis.paper_numbers import table_number
 from conbots_cli.analysis.robustness_tables import Row
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.io import atomic_path, write_text_atomic
@@ -34,9 +35,6 @@ def _p_text(value: float) -> str:
     if not math.isfinite(value):
         return "–"
     return f"{value:.2g}" if value >= 1e-4 else f"{value:.1e}"
-
-
-TABLE_NUMBERS: dict[str, str] = {"fc": "Table 4", "wesl": "Table 5"}
 
 
 def markdown(tables: Mapping[str, Any], figure_name: str | None = "robustness.png", heading: str = "#") -> str:
@@ -67,7 +65,8 @@ def markdown(tables: Mapping[str, Any], figure_name: str | None = "robustness.pn
     paper = tables.get("paper", {}).get("tasks", {})
     for task, summary in tables["summary"].items():
         rows = [row for row in tables["rows"] if row["task"] == task]
-        title = f"{task.upper()}" + (f" (the paper's {TABLE_NUMBERS[task]})" if task in TABLE_NUMBERS else "")
+        number = table_number("robustness", task)
+        title = f"{task.upper()}" + (f" (the paper's Table {number})" if number else "")
         lines += [
             f"{sub} {title}",
             "",
@@ -170,10 +169,10 @@ def heatmap_figure(tables: Mapping[str, Any]) -> Any:
 
 def write_scores(layout: SweepLayout, config: RobustnessConfig, results: Mapping[Cell, Mapping[str, Any]]) -> list[Path]:
     """The tidy per-episode table ``scores.parquet`` / ``scores.csv`` in the schema of ``conbots
-    evaluate`` (:data:`conbots_cli.evaluation.evaluate.SCORE_COLUMNS`: ``noise`` and ``noise_level`` name the
+    evaluate`` (:data:`conbots_cli.evaluation.scores.SCORE_COLUMNS`: ``noise`` and ``noise_level`` name the
     setting, ``learner`` counts within it, ``seed`` is the learner's init seed), one row per (cell,
     task, reported unit, episode) in the canonical cell order. It is the input of
-    ``conbots report --robustness`` (:func:`conbots_cli.reporting.report.robustness_section`)."""
+    ``conbots report --robustness`` (:func:`conbots_cli.reporting.sections.robustness.robustness_section`)."""
     import pyarrow as pa  # lazily, as matplotlib: only the driver writes the outputs
     import pyarrow.csv as pa_csv
     import pyarrow.parquet as pq
