@@ -26,13 +26,12 @@ def with_defaults(model: type[BaseModel], name: str, defaults: Mapping[str, Any]
     unknown = sorted(set(defaults) - set(model.model_fields))
     if unknown:
         raise ValueError(f"{model.__name__} has no field {', '.join(unknown)}")
+    model.model_validate(dict(defaults))  # a default the base's constraints refuse fails here, not in a run
     fields: dict[str, Any] = {}
     for field, value in defaults.items():
         info = model.model_fields[field]
         fields[field] = (info.annotation, FieldInfo.merge_field_infos(info, default=value))
-    derived = create_model(name, __base__=model, **fields)
-    derived.model_validate({})  # a refused default fails here, not in a user's run
-    return derived
+    return create_model(name, __base__=model, **fields)
 
 
 class NamedAlgorithm:

@@ -1,0 +1,33 @@
+"""The robustness grid reaches the learner-algorithm registry as a learner run does."""
+
+from __future__ import annotations
+
+import pytest
+
+from conbots_cli.errors import ConbotsError
+from conbots_cli.experiments.robustness.config import RobustnessConfig
+from conbots_cli.learners.a2c import A2CConfig
+from conbots_cli.runtime.config import build_config
+
+
+def test_a2c_grid_data_is_as_before_the_registry():
+    data = RobustnessConfig().to_data()
+    assert "algo" not in data and "hyperparameters" not in data
+    assert data["a2c"] == A2CConfig().model_dump(mode="json")
+    again = RobustnessConfig.model_validate(data)
+    assert again.to_data() == data
+    cell = again.cells()[0]
+    assert again.learner_config(cell).to_data()["a2c"] == data["a2c"]
+
+
+def test_algo_and_its_table_reach_every_cell():
+    grid = build_config(RobustnessConfig, None, algo="td3", **{"td3.batch_size": 32, "a2c.n_steps": 10})
+    data = grid.to_data()
+    assert data["algo"] == "td3" and data["td3"]["batch_size"] == 32 and "a2c" not in data
+    learner = grid.learner_config(grid.cells()[-1])
+    assert learner.algo == "td3" and learner.params.batch_size == 32
+    assert RobustnessConfig.model_validate(data).to_data() == data
+    with pytest.raises(ConbotsError, match=r"\[sac\] tau"):
+        build_config(RobustnessConfig, None, algo="sac", **{"sac.tau": 2})
+    with pytest.raises(ConbotsError, match="available are a2c"):
+        build_config(RobustnessConfig, None, algo="dqn")
