@@ -34,7 +34,8 @@ from conbots_cli.learners.config import LearnerRunConfig
 from conbots_cli.learners.training import train_run
 
 LEARNERS, UNITS, STEPS, EPISODES = 3, 3, 150, 6
-FIGURES = ("learning-curves-fc.png", "learning-curves-wesl.png", "wesl.png")
+FIGURES = ("learning-curves-fc.png", "learning-curves-wesl.png", "wesl.png",  # the retention test's
+           "learning-curves-fc-guided.png", "learning-curves-wesl-guided.png", "wesl-guided.png")
 
 
 @pytest.fixture(scope="module")
@@ -214,8 +215,8 @@ def test_cli_report_and_its_errors(run_dir: Path, tmp_path: Path, capsys):
     assert "--outliers 'grubbs'" in capsys.readouterr().err
     assert main(["report", str(tmp_path / "nowhere")]) == 2
     assert "not found" in capsys.readouterr().err
-    assert main(["report", str(run_dir), "--out", str(tmp_path / "y"), "--coupling", "none"]) == 2
-    assert "no evaluation with coupling 'none'" in capsys.readouterr().err
+    assert main(["report", str(run_dir), "--out", str(tmp_path / "y"), "--retention", "blind"]) == 2
+    assert "--retention 'blind'" in capsys.readouterr().err
 
 
 # --------------------------------------------------------------------------------------------
@@ -378,7 +379,7 @@ def test_h3_threshold_and_h4_unit_overrides_reach_the_tests_and_are_stated(run_d
     assert main(["report", str(run_dir), "--out", str(tmp_path / "o"), "--threshold", f"fc={low}",
                  "--convergence-unit", "fc=0"]) == 0
     data = json.loads((tmp_path / "o" / "report.json").read_text())
-    fc = next(t for t in data["tasks"] if t["task"] == "fc")
+    fc = next(t for t in data["tasks"] if t["task"] == "fc" and t["coupling"] == "teacher")  # own_matrix: guided
     expected = stats.h3_first_crossing(conn, alone, low)
     assert fc["hypotheses"]["H3"]["threshold"] == pytest.approx(low)
     assert fc["hypotheses"]["H3"]["mean_conn"] == pytest.approx(expected.mean_conn)

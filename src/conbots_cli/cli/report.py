@@ -43,7 +43,10 @@ def register(app: typer.Typer) -> None:
         out: Path | None = typer.Option(None, "--out", help="Output folder (default: RUN/report)."),
         equal_var: bool = typer.Option(False, "--equal-var", help="Student's t-test (pooled variance) instead of Welch's."),
         outliers: str = typer.Option("none", "--outliers", help="Outlier rule per test: none or tukey (1.5 IQR fences)."),
-        coupling: str = typer.Option("teacher", "--coupling", help="Which evaluation to report: teacher (as trained) or none."),
+        retention: str = typer.Option(
+            "teacher-visible", "--retention",
+            help="Which retention test heads the report: teacher-visible (default) or teacher-hidden.",
+        ),
         letter: list[str] = typer.Option([], "--letter", help="WESL letter to draw in Figure 3 (repeatable; default 6 spread over a-z)."),
         robustness: Path | None = typer.Option(
             None, "--robustness", help="Robustness results table or folder (default: RUN/robustness if present)."
@@ -60,14 +63,15 @@ def register(app: typer.Typer) -> None:
 
         with console.status("report") as status:
             result = build_report(
-                run, out, equal_var=equal_var, outliers=outliers, coupling=coupling,
+                run, out, equal_var=equal_var, outliers=outliers, retention=retention,
                 letters=list(letter) or None, robustness=robustness,
                 progress=lambda text: status.update(f"report: {text}"),
                 thresholds=parse_task_values(threshold, "--threshold", float),
                 convergence_units=parse_task_values(convergence_unit, "--convergence-unit", int),
             )
         for analysis in result.analyses:
-            console.print(f"[bold]{analysis.task.upper()} ({analysis.modality})[/]")
+            section = "performance under guidance" if analysis.coupling == "teacher" else "retention test"
+            console.print(f"[bold]{analysis.task.upper()} ({analysis.modality}), {section}[/]")
             for line in analysis.hypotheses.summary() if analysis.hypotheses else ["not testable"]:
                 console.print("  " + escape(line))
         for note in result.notes:

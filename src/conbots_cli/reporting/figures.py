@@ -27,6 +27,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 from numpy.typing import ArrayLike  # noqa: E402
 
@@ -41,6 +42,17 @@ CONDITION_COLORS: dict[str, str] = {"connected": "#2ca25f", "alone": "#e7298a"}
 CONDITION_LABELS: dict[str, str] = {"connected": "connected (teacher)", "alone": "not connected (alone)"}
 """Legend text per condition."""
 
+REFERENCE_STYLES: dict[str, dict[str, str]] = {
+    "motionless": {"color": "#636363", "linestyle": ":"},
+    "heuristic": {"color": "#3182bd", "linestyle": "--"},
+    "teacher": {"color": "#e6550d", "linestyle": "-."},
+}
+"""Line style per reference line (the same in every figure)."""
+
+REFERENCE_LEGEND: dict[str, str] = {
+    "motionless": "motionless path", "heuristic": "heuristic follower", "teacher": "teacher's own path",
+}
+
 TARGET_COLOR = "#636363"
 SIMILARITY_LABEL = "similarity (0–1)"
 UNIT_LABEL = "game unit"
@@ -50,11 +62,14 @@ __all__ = [
     "CONDITIONS",
     "CONDITION_COLORS",
     "CONDITION_LABELS",
+    "REFERENCE_LEGEND",
+    "REFERENCE_STYLES",
     "TARGET_COLOR",
     "box_panel",
     "learning_curves_figure",
     "legend_handles",
     "png_bytes",
+    "reference_handles",
     "save_figure",
 ]
 
@@ -76,6 +91,13 @@ def png_bytes(fig: Figure) -> bytes:
     return buffer.getvalue()
 
 
+def reference_handles(names: Sequence[str]) -> list[Line2D]:
+    """One legend line per reference line name, in its :data:`REFERENCE_STYLES`."""
+    return [Line2D([], [], linewidth=1.1, label=REFERENCE_LEGEND.get(name, name),
+                   **REFERENCE_STYLES.get(name, {"color": "#555555", "linestyle": "-."}))
+            for name in names]
+
+
 def legend_handles(conditions: Sequence[str]) -> list[Patch]:
     """One legend patch per condition, in the conditions' colours."""
     return [
@@ -86,13 +108,18 @@ def legend_handles(conditions: Sequence[str]) -> list[Patch]:
 
 def box_panel(
     ax: plt.Axes, series: Mapping[str, ArrayLike], title: str, *, ylabel: str = SIMILARITY_LABEL,
-    ylim: tuple[float, float] | None = (-0.02, 1.02),
+    ylim: tuple[float, float] | None = (-0.02, 1.02), units: Sequence[int] | None = None,
+    references: Mapping[str, float] | None = None,
 ) -> None:
-    """Box plots per game unit, the conditions side by side, medians joined by a line."""
+    """Box plots per game unit, the conditions side by side, medians joined by a line.
+
+    ``units`` labels the columns of every series (default 1..n); ``references`` (label → value)
+    are drawn as horizontal lines across the panel (:data:`REFERENCE_STYLES`).
+    """
     present = [c for c in CONDITIONS if c in series]
     width = 0.34 if len(present) > 1 else 0.5
     n_units = max(np.asarray(series[c]).shape[1] for c in present)
-    units = np.arange(1, n_units + 1)
+    units = np.asarray(list(units), dtype=np.float64) if units is not None else np.arange(1, n_units + 1)
     for index, condition in enumerate(present):
         values = np.asarray(series[condition], dtype=np.float64)
         shift = (index - (len(present) - 1) / 2) * (width + 0.04)
@@ -111,8 +138,12 @@ def box_panel(
             patch.set_facecolor(CONDITION_COLORS[condition])
             patch.set_alpha(0.75)
         ax.plot(positions, np.median(values, axis=0), color=CONDITION_COLORS[condition], linewidth=1.2, alpha=0.9)
+    for label, value in (references or {}).items():
+        style = REFERENCE_STYLES.get(label, {"color": "#555555", "linestyle": "-."})
+        ax.axhline(float(value), linewidth=1.1, alpha=0.9, **style)
     ax.set_xticks(units)
-    ax.set_xlim(0.4, n_units + 0.6)
+    ax.set_xticklabels([f"{int(u)}" for u in units])
+    ax.set_xlim(units[0] - 0.6, units[-1] + 0.6)
     if ylim is not None:
         ax.set_ylim(*ylim)
     else:
@@ -128,13 +159,19 @@ def learning_curves_figure(
     task: str,
     *,
     distances: Mapping[str, Mapping[str, ArrayLike]] | None = None,
+    units: Sequence[int] | None = None,
+    references: Mapping[str, tuple[float, float]] | None = None,
+    heading: str = "Learning curves",
 ) -> Figure:
     """The paper's Figure 2 for one task: box plots per game unit, one panel per modality.
 
     ``curves[modality][condition]`` is ``(n_learners, n_units)``: each box is the spread across
     learners of the per-learner mean similarity at that unit. With ``distances`` (the same layout,
     per-learner mean raw Fréchet distance in board units) a second row shows those, so that runs
-    whose similarities sit near 0 still show what the learners did.
+    whose similarities sit near 0 still show what the learners did. ``units`` labels the columns
+    (e.g. 0, 1, …, U with the untrained unit 0; default 1..n); ``references`` maps a reference
+    line's name (``motionless``, ``heuristic``, ``teacher``) to its (similarity, distance), drawn
+    across every panel; ``heading`` starts the figure's title.
     """
     modalities = list(curves)
     if not modalities:
@@ -147,17 +184,21 @@ def learning_curves_figure(
         series = curves[modality]
         counts = ", ".join(f"n{'+' if c == 'connected' else '−'}={np.asarray(series[c]).shape[0]}"
                            for c in CONDITIONS if c in series)
-        box_panel(axes[0][col], series, f"{task.upper()}, modality {modality} ({counts})")
+        lines = {name: value[0] for name, value in (references or {}).items()}
+        box_panel(axes[0][col], series, f"{task.upper()}, modality {modality} ({counts})", units=units,
+                  references=lines)
         if distances:
             box_panel(axes[1][col], distances[modality], f"{task.upper()}, modality {modality}: raw distance",
-                       ylabel="Fréchet distance (board units)", ylim=None)
+                      ylabel="Fréchet distance (board units)", ylim=None, units=units,
+                      references={name: value[1] for name, value in (references or {}).items()})
             axes[0][col].set_xlabel("")
         if col:
             for row in range(rows):
                 axes[row][col].set_ylabel("")
     present = [c for c in CONDITIONS if any(c in curves[m] for m in modalities)]
-    axes[0][-1].legend(handles=legend_handles(present), loc="best", fontsize=8, framealpha=0.9)
-    title = f"Learning curves on {task.upper()}: per-learner mean similarity per game unit"
+    handles = legend_handles(present) + reference_handles(list(references or {}))
+    axes[0][-1].legend(handles=handles, loc="best", fontsize=7, framealpha=0.9)
+    title = f"{heading} on {task.upper()}: per-learner mean similarity per game unit"
     fig.suptitle(title + (" (top) and raw Fréchet distance (bottom)" if distances else ""), fontsize=11)
     fig.tight_layout()
     return fig

@@ -34,11 +34,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from conbots_cli.analysis import paper_numbers
 from conbots_cli.analysis.hypotheses import HypothesisRegistry, get_hypotheses
 from conbots_cli.analysis.ttest import OUTLIER_RULES, ttest_name
 from conbots_cli.errors import ConbotsError
+from conbots_cli.evaluation.references import REFERENCE_LABELS
 from conbots_cli.reporting.document import Block, Bullets, Code, Heading, Image, Para, Table
+from conbots_cli.reporting.learning import SLOPE_NAME as LEARNING_SLOPE
+from conbots_cli.reporting.learning import TEST_NAME as LEARNING_TEST
+from conbots_cli.reporting.no_nan import without_nan
 from conbots_cli.reporting.render import render_html, render_markdown
 from conbots_cli.reporting.run_scores import REQUIRED_COLUMNS, RunScores, learner_matrix, load_run, read_scores
 from conbots_cli.reporting.sections.hypotheses import ALPHA, analysis_blocks, summary_table
@@ -50,10 +56,44 @@ from conbots_cli.reporting.task_figure import figure_input
 from conbots_cli.runtime.io import write_json_atomic, write_text_atomic
 from conbots_cli.runtime.jsonsafe import json_ready
 from conbots_cli.runtime.plugins import plugin_manager
+from conbots_cli.runtime.text import format_number as num
 from conbots_cli.tasks import get_registry, get_task
 
 REPORT_DIR = "report"
 FIGURES_DIR = "figures"
+
+RETENTION_KEYS: dict[str, str] = {"teacher-visible": "none", "teacher-hidden": "none-hidden"}
+"""``--retention`` → the retention evaluation's key in the score table's coupling column."""
+
+SECTION_TITLES = {"retention": "Retention test (learner alone)", "guided": "Performance under guidance (as trained)"}
+SECTION_WORDS = {"retention": "retention test, learner alone", "guided": "performance under guidance"}
+SECTION_INTRO = {
+    "retention": (
+        "Learning is judged here. Every snapshot plays the evaluation episodes **alone**: no spring for "
+        "either condition (coupling `none`), the same episodes and noise draws as under guidance; {view}. "
+        "The untrained unit 0 and the reference lines (motionless path, heuristic follower, the teacher's "
+        "own path) are on the same episodes. H1–H4 below compare the two conditions on these scores."
+    ),
+    "guided": (
+        "The same snapshots evaluated **as trained** (coupling `teacher`): connected learners with the "
+        "spring attached, alone learners without it (their numbers equal the retention test's). This is "
+        "*performance under guidance*, not learning: the spring moves a connected learner whatever it learned."
+    ),
+}
+VIEW_WORDS = {
+    "none": "the teacher still moves and stays in the learner's observation, as in training",
+    "none-hidden": ("the teacher is hidden from the learner: its slots of the observation hold the learner's own "
+                    "position (`--retention teacher-hidden`)"),
+}
+NO_RETENTION = ("no retention test was run for this run (its scores hold only the guided evaluation): run "
+                "`conbots evaluate RUN` (guided and retention by default) and report again")
+STYLE_WORDS = {"motionless": "dotted grey", "heuristic": "dashed blue", "teacher": "dash-dotted orange"}
+HYPOTHESIS_WORDS = {
+    "H1": "at each game unit, learners trained connected to the teacher score higher than learners trained alone",
+    "H2": "over all game units, connected learners accumulate more skill (a larger area under their learning curve)",
+    "H3": "connected learners reach the skill threshold θ in fewer game units",
+    "H4": "after the convergence unit, connected learners' scores vary less between learners",
+}
 
 Progress = Callable[[str], None]
 
@@ -104,13 +144,11 @@ def _run_modality(scores: RunScores) -> str | None:
         return None
 
 
-def _report_tasks(scores: RunScores, coupling: str, notes: list[str]) -> list[str]:
-    """The tasks of the run's ``coupling`` evaluation whose plugin is installed (notes the others)."""
-    couplings = scores.values("coupling")
-    if coupling not in couplings:
-        raise ConbotsError(f"{scores.source}: no evaluation with coupling {coupling!r} (found: {', '.join(couplings)})")
+def _report_tasks(scores: RunScores, keys: Sequence[str], notes: list[str]) -> list[str]:
+    """The tasks of the run's evaluations ``keys`` whose plugin is installed (notes the others)."""
     columns = scores.columns
-    tasks = list(dict.fromkeys(columns["task"][columns["coupling"] == coupling].tolist()))
+    present = np.isin(columns["coupling"], list(keys))
+    tasks = list(dict.fromkeys(columns["task"][present].tolist()))
     installed = get_registry().names
     for task in [t for t in tasks if t not in installed]:
         notes.append(f"task {task} is in the scores table but its plugin is not installed: left out")
@@ -118,6 +156,27 @@ def _report_tasks(scores: RunScores, coupling: str, notes: list[str]) -> list[st
     if not tasks:
         raise ConbotsError(f"{scores.source}: no task with an installed plugin to report on")
     return tasks
+
+
+def _evaluation_keys(scores: RunScores, coupling: str, retention: str, notes: list[str]) -> tuple[str | None, str | None]:
+    """The score table's evaluation keys of the guided and of the retention section (``None``: the
+    run has no such evaluation, with a note); :class:`ConbotsError` when it has neither, or for an
+    unknown choice."""
+    if retention not in RETENTION_KEYS:
+        raise ConbotsError(f"--retention {retention!r}: expected one of {', '.join(RETENTION_KEYS)}")
+    found = scores.values("coupling")
+    guided = coupling if coupling in found else None
+    kept = RETENTION_KEYS[retention] if RETENTION_KEYS[retention] in found else None
+    if guided is None and kept is None:
+        raise ConbotsError(f"{scores.source}: no evaluation with coupling {coupling!r} or {RETENTION_KEYS[retention]!r} "
+                           f"(found: {', '.join(found)})")
+    if kept is None:
+        notes.append(NO_RETENTION if retention == "teacher-visible" else
+                     "no retention test with the teacher hidden was run: conbots evaluate RUN --coupling none "
+                     "--retention teacher-hidden")
+    if guided is None:
+        notes.append(f"no guided evaluation (coupling {coupling}) in this run: only the retention test is reported")
+    return guided, kept
 
 
 def _check_overrides(tasks: Sequence[str], thresholds: Mapping[str, float], convergence_units: Mapping[str, int],
@@ -139,17 +198,18 @@ def _check_overrides(tasks: Sequence[str], thresholds: Mapping[str, float], conv
 
 
 def _analyse_all(scores: RunScores, tasks: Sequence[str], options: Mapping[str, Any], run_modality: str | None,
-                 registry: HypothesisRegistry, say: Progress) -> list[TaskAnalysis]:
-    """One :class:`TaskAnalysis` per (task, modality); the run's own modality first."""
+                 registry: HypothesisRegistry, say: Progress, coupling: str) -> list[TaskAnalysis]:
+    """One :class:`TaskAnalysis` per (task, modality) of the evaluation ``coupling`` (a key of the
+    score table's coupling column); the run's own modality first."""
     columns = scores.columns
-    keep = columns["coupling"] == options["coupling"]
+    keep = columns["coupling"] == coupling
     analyses = []
     for task in tasks:
         present = set(columns["modality"][keep & (columns["task"] == task)].tolist())
         for modality in sorted(present, key=lambda m: (0 if m == run_modality else 1, m)):
-            say(f"statistics: {task} {modality}")
+            say(f"statistics: {task} {modality} ({coupling})")
             analyses.append(analyse_task(
-                scores, task, modality, coupling=options["coupling"], equal_var=options["equal_var"],
+                scores, task, modality, coupling=coupling, equal_var=options["equal_var"],
                 outliers=options["outliers"], threshold=options["h3_thresholds"].get(task),
                 convergence_unit=options["h4_convergence_units"].get(task), hypotheses=registry,
             ))
@@ -171,21 +231,82 @@ def _introduction(scores: RunScores, title: str, options: Mapping[str, Any], run
     return blocks
 
 
-def _learning_curves(task: str, analyses: Sequence[TaskAnalysis], fig_dir: Path, say: Progress) -> Image | None:
+def _learning_curves(task: str, analyses: Sequence[TaskAnalysis], fig_dir: Path, say: Progress,
+                     section: str, suffix: str = "") -> Image | None:
     # matplotlib is imported only when a figure is drawn: ``conbots`` starts faster without it
     from conbots_cli.reporting import figures
 
-    curves = {a.modality: a.similarity for a in analyses if a.similarity}
-    if not curves:
+    curves = {a.modality: a.curve_similarity for a in analyses if a.curve_similarity}
+    if not curves or not all(m.shape[0] for c in curves.values() for m in c.values()):
         return None
-    say(f"figure: learning curves {task}")
-    distances = {a.modality: a.distance for a in analyses if a.distance}
-    path = figures.save_figure(figures.learning_curves_figure(curves, task, distances=distances),
-                               fig_dir / f"learning-curves-{task}.png")
-    return Image(path, f"Learning curves on {task.upper()} (the paper's Figure 2): box plots across learners "
+    say(f"figure: learning curves {task} ({section})")
+    distances = {a.modality: a.curve_distance for a in analyses if a.curve_distance}
+    first = analyses[0]
+    heading = SECTION_TITLES[section]
+    path = figures.save_figure(
+        figures.learning_curves_figure(curves, task, distances=distances, units=first.curve_units,
+                                       references=first.references, heading=heading),
+        fig_dir / f"learning-curves-{task}{suffix}.png",
+    )
+    zero = "unit 0 is the untrained network; " if first.curve_units[:1] == [0] else "the run saved no unit 0; "
+    lines = ("horizontal lines: " + ", ".join(f"{REFERENCE_LABELS[n]} ({STYLE_WORDS[n]})" for n in first.references)
+             if first.references else "no reference lines stored (rerun conbots evaluate RUN)")
+    return Image(path, f"{heading} on {task.upper()}: box plots across learners "
                        "of the per-learner mean similarity per game unit (top) and of the mean raw Fréchet "
-                       "distance in board units (bottom; lower is better), connected (green) vs not "
-                       "connected (pink).")
+                       f"distance in board units (bottom; lower is better), connected (green) vs not connected "
+                       f"(pink); {zero}{lines}.")
+
+
+def _reference_table(task: str, analyses: Sequence[TaskAnalysis]) -> Block:
+    """The reference lines of one task and evaluation (one row each), or a note that there are none."""
+    refs = analyses[0].references if analyses else {}
+    if not refs:
+        return Para("note: no reference lines are stored for this evaluation (it was run before they existed): "
+                    "rerun `conbots evaluate RUN` to add them (finished snapshot evaluations are kept).")
+    rows = tuple((REFERENCE_LABELS[name], num(sim), num(dist, ".2f")) for name, (sim, dist) in refs.items())
+    return Table(("reference", "mean similarity", "mean d_F (board units)"), rows,
+                 f"Reference lines on {task.upper()}: the same evaluation episodes and noise, scored by the task's "
+                 "rule, without the spring (docs/learners.md, 'Evaluation: guided and retention').")
+
+
+def _curve_table(a: TaskAnalysis) -> Table:
+    """Median per-learner similarity and d_F per curve unit (unit 0 first) with the references."""
+    rows = []
+    for j, unit in enumerate(a.curve_units):
+        cells = [("0 (untrained)" if unit == 0 else str(unit))]
+        for condition in ("alone", "connected"):
+            m = a.curve_similarity.get(condition)
+            d = a.curve_distance.get(condition)
+            cells.append(num(float(np.median(m[:, j])), ".3f") if m is not None and m.shape[0] else "no learner")
+            cells.append(num(float(np.median(d[:, j])), ".2f") if d is not None and d.shape[0] else "no learner")
+        rows.append(tuple(cells))
+    for name, (sim, dist) in a.references.items():
+        rows.append((REFERENCE_LABELS[name], num(sim), num(dist, ".2f"), num(sim), num(dist, ".2f")))
+    return Table(("game unit", "median sim. not conn.", "median d_F not conn.", "median sim. conn.",
+                  "median d_F conn."), tuple(rows),
+                 f"Learning curve on {a.task.upper()} ({a.modality}, {SECTION_WORDS[_section_of(a)]}): median over "
+                 "learners with every unit of the per-learner mean similarity (0–1) and raw Fréchet distance "
+                 "(board units); the last rows are the reference lines (one value each).")
+
+
+def _section_of(a: TaskAnalysis) -> str:
+    return "guided" if a.coupling == "teacher" else "retention"
+
+
+def _verdict_lines(analyses: Sequence[TaskAnalysis]) -> Block:
+    """The one-line "did they learn?" verdicts per (task, modality, condition), with the slope line."""
+    items = []
+    for a in analyses:
+        for condition in ("alone", "connected"):
+            verdict = a.learning.get(condition)
+            if verdict is None:
+                continue
+            label = f"{a.task.upper()} ({a.modality}), {CONDITION_NAMES[condition]}"
+            items.append(verdict.line(label))
+            items.append(verdict.slope_line(label))
+    if not items:
+        return Para("Did they learn? No condition has learners to test.")
+    return Bullets(tuple(items))
 
 
 def _draws_figure(task: str) -> bool:
@@ -195,7 +316,7 @@ def _draws_figure(task: str) -> bool:
 
 
 def _task_figure(scores: RunScores, a: TaskAnalysis, letters: Sequence[str] | None, fig_dir: Path,
-                 say: Progress) -> Block | None:
+                 say: Progress, section: str = "guided", suffix: str = "") -> Block | None:
     """The task's own figure (``conbots_task_figure``) of its first analysis, if its plugin draws
     one; its caption is the figure's label. A note when a drawing task lacks its input."""
     from conbots_cli.reporting import figures  # matplotlib: see _learning_curves
@@ -206,26 +327,62 @@ def _task_figure(scores: RunScores, a: TaskAnalysis, letters: Sequence[str] | No
     fig = get_task(a.task).figure(data)
     if fig is None:
         return None
-    say(f"figure: {a.task}")
+    say(f"figure: {a.task} ({section})")
     caption = fig.get_label() or f"{a.task.upper()}: the figure of the {a.task} plugin."
-    return Image(figures.save_figure(fig, fig_dir / f"{a.task}.png"), caption)
+    if suffix:
+        caption = f"{caption} ({SECTION_WORDS[section]})"
+    return Image(figures.save_figure(fig, fig_dir / f"{a.task}{suffix}.png"), caption)
 
 
 def _task_section(scores: RunScores, task: str, analyses: Sequence[TaskAnalysis], registry: HypothesisRegistry,
-                  letters: Sequence[str] | None, fig_dir: Path, say: Progress) -> list[Block]:
-    """One task: its learning curves, each modality's hypotheses, and the task's own figure."""
-    blocks: list[Block] = [Heading(2, f"{task.upper()}")]
-    image = _learning_curves(task, analyses, fig_dir, say)
+                  letters: Sequence[str] | None, fig_dir: Path, say: Progress, section: str,
+                  suffix: str = "") -> list[Block]:
+    """One task in one section: its learning curves (unit 0 and the reference lines), the curve and
+    reference tables, each modality's hypotheses, and the task's own figure (file names end in
+    ``suffix``)."""
+    blocks: list[Block] = [Heading(3, f"{task.upper()} ({SECTION_WORDS[section]})")]
+    image = _learning_curves(task, analyses, fig_dir, say, section, suffix)
     if image is not None:
         blocks.append(image)
+    blocks.append(_reference_table(task, analyses))
     for a in analyses:
         if len(analyses) > 1:
-            blocks.append(Heading(3, f"{task.upper()}, modality {a.modality}"))
+            blocks.append(Heading(4, f"{task.upper()}, modality {a.modality}"))
+        blocks.append(_curve_table(a))
         blocks += analysis_blocks(a, registry)
-    figure = _task_figure(scores, analyses[0], letters, fig_dir, say)
+    figure = _task_figure(scores, analyses[0], letters, fig_dir, say, section, suffix)
     if figure is not None:
         blocks.append(figure)
     return blocks
+
+
+def _section(scores: RunScores, tasks: Sequence[str], analyses: Sequence[TaskAnalysis], registry: HypothesisRegistry,
+             letters: Sequence[str] | None, fig_dir: Path, say: Progress, section: str, view: str,
+             suffix: str = "") -> list[Block]:
+    """The retention or the guided section: what it measures, the verdicts, then each task. The
+    first section's figures are ``learning-curves-<task>.png`` and ``<task>.png``; the guided
+    section's after a retention one end in ``-guided``."""
+    blocks: list[Block] = [Heading(2, SECTION_TITLES[section]), Para(SECTION_INTRO[section].format(view=view))]
+    if section == "retention":
+        blocks += [Para(f"**Did they learn?** Per condition: {LEARNING_TEST}; second line: {LEARNING_SLOPE}. "
+                        f"α = {ALPHA}; the numbers are as they came out."), _verdict_lines(analyses)]
+    blocks += [summary_table(list(analyses), registry)]
+    for task in tasks:
+        mine = [a for a in analyses if a.task == task]
+        if mine:
+            blocks += _task_section(scores, task, mine, registry, letters, fig_dir, say, section, suffix)
+    return blocks
+
+
+def _hypotheses_in_words(registry: HypothesisRegistry) -> Block:
+    """H1–H4 (and any registered hypothesis) stated in words."""
+    items = []
+    for hyp in registry:
+        words = HYPOTHESIS_WORDS.get(hyp.name, "")
+        convention = getattr(hyp, "convention", "")
+        text = "; ".join(part for part in (words, f"measured as: {convention}" if convention else "") if part)
+        items.append(f"**{hyp.name}**: {text}" if text else f"**{hyp.name}**")
+    return Bullets(tuple(items))
 
 
 def _robustness(scores: RunScores, robustness: str | Path | None, equal_var: bool,
@@ -246,6 +403,7 @@ def build_report(
     equal_var: bool = False,
     outliers: str = "none",
     coupling: str = "teacher",
+    retention: str = "teacher-visible",
     letters: Sequence[str] | None = None,
     robustness: str | Path | None = None,
     teacher_card: str | Path | None = None,
@@ -259,8 +417,10 @@ def build_report(
     """Write the report of the run folder ``run`` into ``out`` (default ``RUN/report``).
 
     ``equal_var`` picks Student's t-test (default Welch's); ``outliers`` is ``"none"`` or
-    ``"tukey"``; ``coupling`` selects the evaluation (``"teacher"``: as trained, the paper's;
-    ``"none"``); ``letters`` names the episodes a task's own figure shows (WESL's letters; default:
+    ``"tukey"``; the report has a section "Retention test (learner alone)" first — the evaluation
+    ``retention`` (``"teacher-visible"``: coupling none, the default; ``"teacher-hidden"``) — and
+    the guided one after it (``coupling``, default ``"teacher"``: as trained); a run with only
+    one of them reports that one with a note; ``letters`` names the episodes a task's own figure shows (WESL's letters; default:
     the task chooses); ``robustness`` is a robustness results table or folder (default
     ``RUN/robustness`` when it holds one); ``teacher_card`` is a teacher quality summary (JSON of
     ``conbots teacher-card``; default: ``teacher-card.json`` beside the run's teacher, if any);
@@ -279,24 +439,36 @@ def build_report(
     fig_dir = out_dir / FIGURES_DIR
     fig_dir.mkdir(parents=True, exist_ok=True)
     notes = list(notes)
-    tasks = _report_tasks(scores, coupling, notes)
+    guided_key, retention_key = _evaluation_keys(scores, coupling, retention, notes)
+    keys = [k for k in (retention_key, guided_key) if k is not None]
+    tasks = _report_tasks(scores, keys, notes)
     thresholds, convergence_units = dict(thresholds or {}), dict(convergence_units or {})
     _check_overrides(tasks, thresholds, convergence_units, notes)
-    options = {"test": ttest_name(equal_var), "equal_var": equal_var, "outliers": outliers, "coupling": coupling,
+    options = {"test": ttest_name(equal_var), "equal_var": equal_var, "outliers": outliers, "coupling": guided_key,
+               "retention": retention_key, "learning_test": LEARNING_TEST, "learning_slope": LEARNING_SLOPE,
                "teacher_card": None if teacher_card is None else str(teacher_card),
                "h3_thresholds": thresholds, "h4_convergence_units": convergence_units}
     run_modality = _run_modality(scores)
-    analyses = _analyse_all(scores, tasks, options, run_modality, registry, say)
+    retained = [] if retention_key is None else _analyse_all(scores, tasks, options, run_modality, registry, say,
+                                                             retention_key)
+    guided = [] if guided_key is None else _analyse_all(scores, tasks, options, run_modality, registry, say, guided_key)
+    analyses = retained + guided
 
     title = title or f"conbots report: {scores.root.name}"
     blocks = _introduction(scores, title, options, run_modality, notes)
-    blocks += [Heading(2, "Summary"), summary_table(analyses, registry)]
-    for task in tasks:
-        blocks += _task_section(scores, task, [a for a in analyses if a.task == task], registry, letters, fig_dir, say)
-    blocks += paper_section(analyses, run_modality)
+    blocks += [Heading(2, "Hypotheses"), _hypotheses_in_words(registry)]
+    if retention_key is not None:
+        blocks += _section(scores, tasks, retained, registry, letters, fig_dir, say, "retention", VIEW_WORDS[retention_key])
+    else:
+        blocks += [Heading(2, SECTION_TITLES["retention"]), Para(f"**Not run.** Note: {NO_RETENTION}.")]
+    if guided_key is not None:
+        blocks += _section(scores, tasks, guided, registry, letters, fig_dir, say, "guided", "",
+                           "-guided" if retention_key is not None else "")
+    blocks += paper_section(guided or retained, run_modality)
     robust_blocks, robust_data = _robustness(scores, robustness, equal_var, say)
     blocks += robust_blocks
     blocks += provenance_section(scores, options)
+    blocks = without_nan(blocks)
     figure_files = [b.path for b in blocks if isinstance(b, Image)]
 
     say("writing report.md, report.html, report.json")
@@ -308,6 +480,7 @@ def build_report(
         "run": str(scores.root),
         "options": options,
         "tasks": [a.to_dict() for a in analyses],
+        "sections": {"retention": retention_key, "guided": guided_key},
         "robustness": robust_data,
         "paper": paper_numbers.as_dict(),
         "figures": [p.relative_to(out_dir).as_posix() for p in figure_files],

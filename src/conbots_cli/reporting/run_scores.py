@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +16,9 @@ import pyarrow.parquet as pq
 from numpy.typing import NDArray
 
 from conbots_cli.errors import ConbotsError
+
+REFERENCES_CSV = "references.csv"
+"""The run's reference lines (written by ``conbots evaluate``: :mod:`conbots_cli.evaluation.scores`)."""
 
 REQUIRED_COLUMNS: tuple[str, ...] = (
     "learner", "seed", "condition", "modality", "unit", "task", "episode", "similarity", "distance",
@@ -30,6 +33,9 @@ class RunScores:
     manifest: dict[str, Any]
     columns: dict[str, NDArray[Any]]
     source: Path
+    references: dict[tuple[str, str, str], tuple[float, float]] = field(default_factory=dict)
+    """(task, evaluation key, reference name) → mean similarity and mean raw Fréchet distance over
+    the evaluation's episodes (``RUN/references.csv``; empty for runs evaluated before it existed)."""
 
     def values(self, name: str) -> list[str]:
         """Distinct values of a text column, in order of first appearance."""
@@ -85,7 +91,28 @@ def load_run(run: str | Path) -> RunScores:
     except (OSError, ValueError) as exc:
         raise ConbotsError(f"{manifest_path}: unreadable ({exc})") from None
     columns, source = read_scores(root)
-    return RunScores(root, manifest, columns, source)
+    return RunScores(root, manifest, columns, source, read_reference_means(root / REFERENCES_CSV))
+
+
+def read_reference_means(path: Path) -> dict[tuple[str, str, str], tuple[float, float]]:
+    """Per (task, evaluation key, reference), the mean similarity and distance over episodes of the
+    reference table at ``path`` (``{}`` when there is none); :class:`ConbotsError` when unreadable."""
+    if not path.is_file():
+        return {}
+    try:
+        table = pa_csv.read_csv(str(path)).to_pydict()
+        keys = list(zip(table["task"], table["coupling"], table["reference"]))
+        values = list(zip(table["similarity"], table["distance"]))
+    except (OSError, KeyError, pa.ArrowException) as exc:
+        raise ConbotsError(f"{path}: unreadable reference table ({str(exc).splitlines()[0] if str(exc) else exc}); "
+                           "rerun conbots evaluate") from None
+    sums: dict[tuple[str, str, str], list[float]] = {}
+    for key, (similarity, distance) in zip(keys, values):
+        entry = sums.setdefault((str(key[0]), str(key[1]), str(key[2])), [0.0, 0.0, 0])
+        entry[0] += float(similarity)
+        entry[1] += float(distance)
+        entry[2] += 1
+    return {key: (s / n, d / n) for key, (s, d, n) in sums.items()}
 
 
 def learner_matrix(
@@ -133,4 +160,4 @@ def learner_matrix(
 
 
 
-__all__ = ["REQUIRED_COLUMNS", "RunScores", "learner_matrix", "load_run", "read_scores"]
+__all__ = ["REFERENCES_CSV", "REQUIRED_COLUMNS", "RunScores", "learner_matrix", "load_run", "read_reference_means", "read_scores"]

@@ -4,14 +4,17 @@ For one (task, modality, coupling, condition), learner ``i``'s value at game uni
 mean similarity over that unit's evaluation episodes; the matrix ``(n_learners, n_units)`` over
 units ``1..U`` goes to :func:`conbots_cli.analysis.hypotheses.run_hypotheses` with the task's own
 H3 threshold and H4 convergence unit (:class:`conbots_cli.tasks.TaskInfo`). Unit 0 (the
-untrained learner, when the run saved it) is kept as a baseline but is not part of any test: the
-paper counts game units from 1. A learner missing a unit is left out of that condition (with a note).
+untrained learner, when the run saved it) is kept as a baseline but is not part of any hypothesis
+test (the paper counts game units from 1); it is the first point of the learning curves
+(``curve_*``) and the reference of the "did they learn?" test (:mod:`conbots_cli.reporting.learning`).
+A learner missing a unit is left out of that condition (with a note). The reference lines of the
+evaluation (motionless, heuristic follower, teacher) come from the run's ``references.csv``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -19,6 +22,8 @@ from numpy.typing import NDArray
 
 from conbots_cli.analysis.hypotheses import HypothesesReport, HypothesisOptions, HypothesisRegistry, run_hypotheses
 from conbots_cli.board.config import CONDITIONS
+from conbots_cli.evaluation.references import REFERENCE_NAMES
+from conbots_cli.reporting.learning import LearningVerdict, learning_verdict
 from conbots_cli.reporting.run_scores import RunScores, learner_matrix
 from conbots_cli.tasks import get_task
 
@@ -46,6 +51,15 @@ class TaskAnalysis:
     """Every registered hypothesis on the two conditions' similarity matrices (``None``: not testable)."""
     episodes: int
     notes: list[str] = field(default_factory=list)
+    curve_units: list[int] = field(default_factory=list)
+    """The units of the learning curves: 0 (untrained, when the run saved it) then ``units``."""
+    curve_similarity: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+    """Per condition ``(n_learners, len(curve_units))``: learners with every curve unit."""
+    curve_distance: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+    references: dict[str, tuple[float, float]] = field(default_factory=dict)
+    """Reference name → (mean similarity, mean raw Fréchet distance) on this evaluation's episodes."""
+    learning: dict[str, LearningVerdict] = field(default_factory=dict)
+    """Per condition, "did they learn?" (:mod:`conbots_cli.reporting.learning`)."""
 
     def median(self, condition: str, unit_index: int, value: str = "similarity") -> float:
         """Median over learners of ``value`` at the unit at position ``unit_index`` (nan: no learner)."""
@@ -71,6 +85,11 @@ class TaskAnalysis:
             "h4_convergence_unit": self.convergence_unit,
             "hypotheses": None if self.hypotheses is None else self.hypotheses.to_json(),
             "notes": self.notes,
+            "curve_units": self.curve_units,
+            "curve_similarity": {c: m.tolist() for c, m in self.curve_similarity.items()},
+            "curve_distance": {c: m.tolist() for c, m in self.curve_distance.items()},
+            "references": {name: {"mean_similarity": s, "mean_distance": d} for name, (s, d) in self.references.items()},
+            "learning": {c: asdict(v) for c, v in self.learning.items()},
         }
 
 
@@ -133,9 +152,22 @@ def analyse_task(
         notes.append("the run lacks one of the two conditions: no hypothesis test")
     if units and units != list(range(1, len(units) + 1)):
         notes.append(f"game units {units} are not 1..U: the tests number them by position")
+    curve_units = [0, *units] if 0 in all_units else list(units)
+    curves: dict[str, dict[str, NDArray[np.float64]]] = {"similarity": {}, "distance": {}}
+    learning = {}
+    for condition in similarity:
+        for value in curves:
+            _, curves[value][condition], _ = learner_matrix(
+                columns, task=task, condition=condition, units=curve_units, modality=modality, coupling=coupling,
+                value=value,
+            )
+        learning[condition] = learning_verdict(condition, curve_units, curves["similarity"][condition])
+    references = {name: scores.references[task, coupling, name] for name in REFERENCE_NAMES
+                  if (task, coupling, name) in scores.references}
     return TaskAnalysis(
         task, modality, coupling, units, learners, similarity, distance, baseline, baseline_distance,
-        threshold, convergence_unit, result, episodes, notes,
+        threshold, convergence_unit, result, episodes, notes, curve_units, curves["similarity"], curves["distance"],
+        references, learning,
     )
 
 
