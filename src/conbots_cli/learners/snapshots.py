@@ -26,14 +26,13 @@ The learner itself is rebuilt from the run's config by its algorithm, which then
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from conbots_cli.errors import ConbotsError
 from conbots_cli.learners.protocol import LearnerState
-from conbots_cli.runtime.io import atomic_path, sha256_file, write_json_atomic
+from conbots_cli.runtime.io import atomic_path, read_json_file, sha256_file, write_json_atomic
 from conbots_cli.runtime.jsonsafe import json_ready
 
 SNAPSHOT_FORMAT = "conbots-learner"
@@ -78,16 +77,9 @@ def read_card(stem: str | Path, *, verify: bool = True) -> dict[str, Any]:
     snapshot.
     """
     card_path, weights_path = snapshot_files(stem)
-    try:
-        text = card_path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConbotsError(f"learner snapshot {card_path}: not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConbotsError(f"learner snapshot {card_path}: unreadable ({exc})") from None
-    try:
-        card = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ConbotsError(f"learner snapshot {card_path}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    if not card_path.exists():
+        raise ConbotsError(f"learner snapshot {card_path}: not found")
+    card = read_json_file(card_path, label="learner snapshot ")
     if not isinstance(card, dict) or card.get("format") != SNAPSHOT_FORMAT:
         raise ConbotsError(f"learner snapshot {card_path}: field 'format' is not {SNAPSHOT_FORMAT!r}")
     version = card.get("format_version")

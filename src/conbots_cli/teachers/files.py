@@ -37,7 +37,7 @@ from safetensors.numpy import load_file, save
 from conbots_cli.board.observation import OBSERVATION_SIZE
 from conbots_cli.board.teacher_interface import ACTION_SIZE, BatchTeacher, OracleTeacher
 from conbots_cli.errors import ConbotsError
-from conbots_cli.runtime.io import atomic_path, sha256_file, write_json_atomic
+from conbots_cli.runtime.io import atomic_path, read_json_file, sha256_file, write_json_atomic
 from conbots_cli.runtime.jsonsafe import json_ready
 from conbots_cli.teachers.archive import load_archive_teacher
 from conbots_cli.teachers.policies import MlpTeacher
@@ -141,12 +141,7 @@ def load_teacher(path: str | Path) -> MlpTeacher:
     card_path, weights_path = teacher_files(path)
     if not card_path.is_file():
         raise ConbotsError(f"teacher {path}: no card {card_path} (expected a teacher directory or its {CARD_FILE})")
-    try:
-        card = json.loads(card_path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConbotsError(f"teacher card {card_path}: unreadable ({exc})") from None
-    except json.JSONDecodeError as exc:
-        raise ConbotsError(f"teacher card {card_path}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    card = read_json_file(card_path, label="teacher card ")
     if not isinstance(card, dict) or card.get("format") != TEACHER_FORMAT:
         raise ConbotsError(f"teacher card {card_path}: field 'format' is not {TEACHER_FORMAT!r}")
     version = card.get("format_version")
