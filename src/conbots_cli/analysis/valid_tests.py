@@ -176,11 +176,12 @@ def _rank_sum(x: NDArray[np.float64], y: NDArray[np.float64], axis: int = -1) ->
     return np.take(ranks, np.arange(n1), axis=axis).sum(axis=axis) - n1 * (n1 + 1) / 2.0
 
 
-def survival_lines(fc: ArrayLike, fa: ArrayLike, n_units: int) -> tuple[TestLine, ...]:
+def survival_lines(fc: ArrayLike, fa: ArrayLike, n_units: int, *, sensitivity: bool = True) -> tuple[TestLine, ...]:
     """Log-rank (primary), Mann–Whitney and its permutation p (sensitivity) for first crossings
     ``fc`` / ``fa`` (``1..U``, ``U + 1`` = never; earlier is better). Estimates: the log-rank
     z (positive: connected cross earlier), the Hodges–Lehmann shift of the crossing unit (negative:
-    connected earlier)."""
+    connected earlier). ``sensitivity=False`` returns the primary line alone (the calibration
+    benchmark's speed)."""
     tc, ta = np.asarray(fc, dtype=np.int64), np.asarray(fa, dtype=np.int64)
     c, a = tc.astype(np.float64), ta.astype(np.float64)
     lr = _line("H3", PRIMARY, "log-rank", c, a, False, None, statistic_name="z",
@@ -200,6 +201,8 @@ def survival_lines(fc: ArrayLike, fa: ArrayLike, n_units: int) -> tuple[TestLine
         res = sps.logrank(censored(tc, n_units), censored(ta, n_units))
     z = float(res.statistic)
     lr = _with(lr, statistic=z, p_value=float(res.pvalue), estimate=z, better=_better(z, True))
+    if not sensitivity:
+        return (lr,)
     shift = float(np.median(np.subtract.outer(c, a)))
     u = sps.mannwhitneyu(c, a, alternative="two-sided")
     mw = _with(mw, statistic=float(u.statistic), p_value=float(u.pvalue), estimate=shift,
@@ -254,10 +257,12 @@ def post_convergence_means(scores: NDArray[np.float64], convergence_unit: int) -
     return scores[:, convergence_unit:].mean(axis=1)
 
 
-def spread_lines(c: NDArray[np.float64], a: NDArray[np.float64], convergence_unit: int) -> tuple[TestLine, ...]:
+def spread_lines(c: NDArray[np.float64], a: NDArray[np.float64], convergence_unit: int, *,
+                 sensitivity: bool = True) -> tuple[TestLine, ...]:
     """Brown–Forsythe (primary), permutation of the log SD ratio and of the log CV ratio
     (sensitivity) on the per-learner post-convergence means of the score matrices ``c`` / ``a``
-    (``(n_learners, U)``). Estimates: log(SD+ / SD−) (negative: connected vary less)."""
+    (``(n_learners, U)``). Estimates: log(SD+ / SD−) (negative: connected vary less).
+    ``sensitivity=False`` returns the primary line alone."""
     n_units = c.shape[1]
     mc = post_convergence_means(c, convergence_unit) if convergence_unit < n_units else np.zeros(0)
     ma = post_convergence_means(a, convergence_unit) if convergence_unit < n_units else np.zeros(0)
@@ -282,6 +287,8 @@ def spread_lines(c: NDArray[np.float64], a: NDArray[np.float64], convergence_uni
     else:
         bf = _with(bf, statistic=float(res.statistic), p_value=float(res.pvalue), estimate=ratio,
                    better=_better(ratio, False) if math.isfinite(ratio) else bool(np.std(mc) < np.std(ma)))
+    if not sensitivity:
+        return (bf,)
     perm = _permutation_line(perm, mc - np.median(mc), ma - np.median(ma), _log_sd_ratio)
     cv = _permutation_line(cv, mc, ma, _log_cv_ratio)
     return bf, perm, cv

@@ -1,27 +1,40 @@
-"""The hypothesis sections: the summary of verdicts, per-unit tables and the other hypotheses' rows.
+"""The hypothesis sections: the summary of verdicts, H1's per-unit table, the primary tests, H3's
+Kaplan–Meier curves, the mixed model and the paper-compatible lines.
 
 Every registered hypothesis (:mod:`conbots_cli.analysis.hypotheses`) is shown: a column of the
-summary table; a per-unit table when it tests each unit (H1), else a row of the table of the
-others (H2–H4 and any a plugin adds).
+summary table; a per-unit table when it tests each unit (H1), else rows of the tables of the
+others (H2–H4 and any a plugin adds). Two kinds of lines, both always shown:
+
+* **primary** (and sensitivity) tests, :mod:`conbots_cli.analysis.valid_tests`;
+* **paper-compatible** lines, the paper's t-tests (:mod:`conbots_cli.analysis.stats`).
+
+Which of the two the verdicts use is the run's ``[report] primary`` (``valid`` by default,
+``paper`` in the paper preset), fixed in its config before the run and printed here. No cell holds
+``nan``: a test that cannot be run says why.
 """
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 from conbots_cli.analysis import paper_numbers
 from conbots_cli.analysis.hypotheses import HypothesisRegistry, get_hypotheses
 from conbots_cli.analysis.results import TestResult
-from conbots_cli.reporting.document import Block, Bullets, Code, Para, Table
+from conbots_cli.analysis.valid_results import PRIMARY, TestLine, ValidResult, fmt
+from conbots_cli.reporting.document import Block, Bullets, Code, Image, Para, Table
 from conbots_cli.reporting.task_analysis import TaskAnalysis
-from conbots_cli.runtime.text import format_number as num
 from conbots_cli.runtime.text import format_p
 
 ALPHA = 0.05
 
 
+def _p(x: float | None) -> str:
+    return "—" if x is None or not math.isfinite(float(x)) else format_p(x)
+
+
 def verdict(result: TestResult) -> str:
-    """Whether a test result supports its hypothesis at :data:`ALPHA` (two-sided p, right sign)."""
+    """Whether a paper-compatible t-test supports its hypothesis at :data:`ALPHA` (two-sided p, right sign)."""
     t, p = float(result.statistic), float(result.p_value)
     if math.isnan(t) or math.isnan(p):
         return "not testable"
@@ -33,30 +46,59 @@ def verdict(result: TestResult) -> str:
     return "opposite direction" + (" (significant)" if p < ALPHA else "")
 
 
-def _ci(result: TestResult) -> str:
-    return f"[{num(result.ci_low)}, {num(result.ci_high)}]"
+def line_verdict(line: TestLine) -> str:
+    """The verdict of a primary line at :data:`ALPHA` on :attr:`TestLine.p_decision` (H1: Holm)."""
+    if not line.testable:
+        return f"not testable ({line.reason})"
+    p = line.p_decision
+    if line.better and p < ALPHA:
+        return "supported"
+    if line.better:
+        return "same direction, not significant"
+    if line.better is None:
+        return "no difference"
+    return "opposite direction" + (" (significant)" if p < ALPHA else "")
+
+
+def _valid(a: TaskAnalysis, name: str) -> ValidResult | None:
+    return a.hypotheses.valid.get(name) if a.hypotheses is not None else None
+
+
+def _uses_valid(a: TaskAnalysis, name: str) -> bool:
+    return a.hypotheses is not None and a.hypotheses.options.primary == "valid" and _valid(a, name) is not None
+
+
+def _cell(a: TaskAnalysis, name: str, per_unit: bool) -> str:
+    """The summary-table cell of hypothesis ``name``: from the primary tests or the paper's."""
+    h = a.hypotheses
+    assert h is not None
+    if _uses_valid(a, name):
+        lines = _valid(a, name).primary()  # type: ignore[union-attr]
+        if per_unit:
+            supported = sum(line_verdict(x) == "supported" for x in lines)
+            return f"{supported} / {len(lines)} units supported (Holm)"
+        return f"{line_verdict(lines[0])} ({lines[0].test}, p {_p(lines[0].p_value)})"
+    tests = h.results[name].tests()
+    if per_unit:
+        return f"{sum(verdict(r) == 'supported' for r in tests)} / {len(tests)} units supported (unadjusted)"
+    return f"{verdict(tests[0])} (p {_p(tests[0].p_value)})"
 
 
 def summary_table(analyses: list[TaskAnalysis], registry: HypothesisRegistry | None = None) -> Table:
-    """One row per (task, modality), one column per hypothesis: its verdict (or units supported)."""
+    """One row per (task, modality), one column per hypothesis: its verdict (or units supported)
+    by the run's primary tests."""
     hypotheses = list(registry or get_hypotheses())
     rows = []
+    primary = "—"
     for a in analyses:
-        h = a.hypotheses
-        if h is None:
+        if a.hypotheses is None:
             rows.append((a.task.upper(), a.modality, "not testable", *["—"] * (len(hypotheses) - 1)))
             continue
-        cells = []
-        for hyp in hypotheses:
-            tests = h.results[hyp.name].tests()
-            if hyp.per_unit:
-                supported = sum(verdict(r) == "supported" for r in tests)
-                cells.append(f"{supported} / {len(tests)} units supported")
-            else:
-                cells.append(f"{verdict(tests[0])} (p {format_p(tests[0].p_value)})")
-        rows.append((a.task.upper(), a.modality, *cells))
+        primary = a.hypotheses.options.primary_text
+        rows.append((a.task.upper(), a.modality, *(_cell(a, hyp.name, hyp.per_unit) for hyp in hypotheses)))
     return Table(("task", "modality", *(hyp.name for hyp in hypotheses)), tuple(rows),
-                 f"Verdicts at α = {ALPHA}: 'supported' = connected better and two-sided p < α.")
+                 f"Verdicts at α = {ALPHA} by the primary tests, {primary}: 'supported' = connected better and "
+                 "p < α (two-sided; H1 Holm-adjusted over the units).")
 
 
 def _unit_tests(a: TaskAnalysis, name: str) -> dict[int, TestResult]:
@@ -65,55 +107,154 @@ def _unit_tests(a: TaskAnalysis, name: str) -> dict[int, TestResult]:
     return {r.unit: r for r in a.hypotheses.results[name].tests() if r.unit is not None}
 
 
+def _unit_lines(a: TaskAnalysis, name: str) -> dict[tuple[int, str], TestLine]:
+    valid = _valid(a, name)
+    return {} if valid is None else {(x.unit, x.role): x for x in valid.lines if x.unit is not None}
+
+
 def _median(a: TaskAnalysis, condition: str, j: int, value: str = "similarity", spec: str = ".3f") -> str:
     present = a.similarity if value == "similarity" else a.distance
-    return num(a.median(condition, j, value), spec) if condition in present else "—"
+    return fmt(a.median(condition, j, value), spec) if condition in present else "—"
 
 
 def per_unit_table(a: TaskAnalysis, name: str = "H1") -> Table:
-    """The per-unit table of hypothesis ``name`` (H1: the paper's Tables 2–3 form)."""
-    tests = _unit_tests(a, name)
+    """The per-unit table of hypothesis ``name`` (H1: the paper's Tables 2–3 form, with the primary
+    test's raw, Holm and BH p, the sensitivity test's p and the paper-compatible t-test)."""
+    tests, lines = _unit_tests(a, name), _unit_lines(a, name)
     rows = []
     if a.baseline:
-        rows.append((
-            "0 (untrained)", num(a.baseline.get("alone")), num(a.baseline.get("connected")), "—", "—", "—", "—",
-            num(a.baseline_distance.get("alone"), ".2f"), num(a.baseline_distance.get("connected"), ".2f"),
-        ))
+        rows.append(("0 (untrained)", fmt(a.baseline.get("alone"), ".3f"), fmt(a.baseline.get("connected"), ".3f"),
+                     *["—"] * 7, fmt(a.baseline_distance.get("alone"), ".2f"),
+                     fmt(a.baseline_distance.get("connected"), ".2f")))
     for j, unit in enumerate(a.units):
-        r = tests.get(j + 1)
+        r, first, second = tests.get(j + 1), lines.get((j + 1, PRIMARY)), lines.get((j + 1, "sensitivity"))
         rows.append((
             str(unit), _median(a, "alone", j), _median(a, "connected", j),
-            format_p(r.p_value) if r else "—", num(r.statistic, ".2f") if r else "—",
-            num(r.cohens_d, ".2f") if r else "—", _ci(r) if r else "—",
+            _p(r.p_value) if r else "—", fmt(r.statistic, ".2f") if r else "—",
+            fmt(first.estimate, "+.3f") if first else "—",
+            _p(first.p_value) if first else "—", _p(first.p_holm) if first else "—", _p(first.p_bh) if first else "—",
+            _p(second.p_value) if second else "—",
             _median(a, "alone", j, "distance", ".2f"), _median(a, "connected", j, "distance", ".2f"),
         ))
     number = paper_numbers.table_number(name, a.task)
     form = f"in the form of the paper's Table {number}" if number else "in the form of the paper's Tables 2–3"
     options = a.hypotheses.options if a.hypotheses else None
+    first_any = next(iter(lines.values()), None)
+    primary_test = next((x.test for x in lines.values() if x.role == PRIMARY), "—")
+    second_test = next((x.test for x in lines.values() if x.role != PRIMARY), "—")
     test = options.test if options else "t-test"
     outl = options.outliers if options else "none"
+    reasons = sorted({x.reason for x in lines.values() if x.reason})
     return Table(
-        ("game unit", "median not connected", "median connected", "p (two-sided)", "t", "Cohen's d",
-         "95% CI of diff.", "median d_F not conn.", "median d_F conn."),
+        ("game unit", "median not connected", "median connected", "p paper-compatible", "t paper-compatible",
+         "estimate (+ − −)", "p primary (raw)", "p Holm", "p BH", "p sensitivity",
+         "median d_F not conn.", "median d_F conn."),
         tuple(rows),
         f"{name} on {a.task.upper()} ({a.modality}), {form}: median over learners of the per-learner mean "
-        f"similarity (0–1, conbots scale) per game unit; {test}, outliers: {outl}; differences are "
-        "connected − not connected; d_F = median raw Fréchet distance in board units.",
+        f"similarity (0–1, conbots scale) per game unit. Primary: {primary_test} "
+        f"({first_any.estimate_name if first_any else 'estimate'}), p two-sided, Holm (family-wise) and "
+        f"Benjamini–Hochberg (false discovery rate) adjusted over the units; sensitivity: {second_test}; "
+        f"paper-compatible: {test} (unadjusted), outliers: {outl}. d_F = median raw Fréchet distance in board "
+        "units; — = not computed" + (f" ({'; '.join(reasons)})" if reasons else "") + ".",
     )
 
 
 def per_unit_summary(a: TaskAnalysis, name: str = "H1") -> str:
-    """One sentence: at how many units hypothesis ``name`` is supported."""
+    """Two sentences: at which units hypothesis ``name`` is supported by the primary test (Holm-
+    adjusted p) and by the paper-compatible test (unadjusted p)."""
     tests = list(_unit_tests(a, name).values())
     if not tests:
         return f"{name}: not testable."
-    supported = [str(a.units[r.unit - 1]) for r in tests if verdict(r) == "supported"]
-    return (f"{name}: connected significantly better (two-sided p < {ALPHA}) at {len(supported)} of {len(tests)} game "
-            f"units" + (f" ({', '.join(supported)})" if supported else "") + ".")
+    paper = [str(a.units[r.unit - 1]) for r in tests if verdict(r) == "supported"]
+    paper_text = (f"paper-compatible ({tests[0].test}, unadjusted p < {ALPHA}): {len(paper)} of {len(tests)} units"
+                  + (f" ({', '.join(paper)})" if paper else ""))
+    primary = [x for x in _unit_lines(a, name).values() if x.role == PRIMARY]
+    if not primary:
+        return f"{name}: connected significantly better, {paper_text}."
+    units = [str(a.units[x.unit - 1]) for x in primary if line_verdict(x) == "supported" and x.unit is not None]
+    lead = "verdict" if _uses_valid(a, name) else "shown beside the paper's verdict"
+    return (f"{name} ({lead}): connected significantly better at {len(units)} of {len(primary)} game units"
+            + (f" ({', '.join(units)})" if units else "") + f" by the {primary[0].test} with Holm-adjusted p < "
+            f"{ALPHA}; {paper_text}.")
+
+
+def primary_rows(a: TaskAnalysis, registry: HypothesisRegistry | None = None) -> Table:
+    """One row per primary and sensitivity test of the hypotheses that are not per-unit."""
+    rows = []
+    for hyp in registry or get_hypotheses():
+        valid = _valid(a, hyp.name)
+        if hyp.per_unit or valid is None:
+            continue
+        for x in valid.lines:
+            df = f", df {fmt(x.df, '.1f')}" if x.df is not None and x.testable else ""
+            details = "; ".join((*x.notes, *(valid.notes if x.role == PRIMARY else ())))
+            rows.append((
+                hyp.name, x.role, x.test, f"{x.statistic_name} = {fmt(x.statistic, '.3g')}{df}" if x.testable else "—",
+                _p(x.p_value), f"{fmt(x.estimate, '+.3g')} ({x.estimate_name})" if math.isfinite(x.estimate) else "—",
+                f"{x.n_conn} pairs" if x.paired else f"{x.n_conn} / {x.n_alone}",
+                line_verdict(x) if x.role == PRIMARY else ("—" if not x.testable else
+                                                           ("agrees" if (x.p_value < ALPHA) == (valid.primary()[0].p_value < ALPHA)
+                                                            else "disagrees") + " with the primary"),
+                details or (x.reason if not x.testable else ""),
+            ))
+    design = a.hypotheses.design if a.hypotheses else "—"
+    return Table(
+        ("", "role", "test", "statistic", "p (two-sided)", "estimate", "n (+ / −)", "verdict (α = 0.05)", "notes"),
+        tuple(rows),
+        f"H2–H4 on {a.task.upper()} ({a.modality}): the primary tests and their sensitivity checks; design: {design}. "
+        "H2: per-learner area under the curve; H3: first unit above θ, right-censored at the end of the run "
+        "(log-rank, Kaplan–Meier); H4: per-learner mean over the units after the convergence unit (Brown–Forsythe, "
+        "permutation tests over learners). Estimates are connected (+) against not connected (−).",
+    )
+
+
+def km_blocks(a: TaskAnalysis, fig_dir: Path | None = None) -> list[Block]:
+    """H3's Kaplan–Meier estimate: a figure when ``fig_dir`` is given, and the table."""
+    valid = _valid(a, "H3")
+    if valid is None or valid.km is None:
+        return []
+    km = valid.km
+    blocks: list[Block] = []
+    title = f"{a.task.upper()} ({a.modality}, {a.coupling}): time to θ = {a.threshold:g}"
+    if fig_dir is not None:
+        from conbots_cli.reporting.km_figure import save_km_figure  # matplotlib only when a figure is drawn
+
+        path = save_km_figure(km, a.threshold, title, fig_dir / f"km-{a.task}-{a.modality}-{a.coupling}.png")
+        blocks.append(Image(path, f"H3 on {a.task.upper()} ({a.modality}): Kaplan–Meier estimate of the fraction of "
+                                  f"learners whose similarity has not yet exceeded θ = {a.threshold:g} after each "
+                                  "game unit (scipy.stats.ecdf; learners that never cross are censored at the end "
+                                  "of the run)."))
+    rows = tuple((str(u), fmt(sc, ".2f"), fmt(sa, ".2f"))
+                 for u, sc, sa in zip(km.units, km.survival_conn, km.survival_alone))
+    rmst = valid.values
+    blocks.append(Table(("after game unit", "connected: not yet above θ", "not connected: not yet above θ"), rows,
+                        f"H3 Kaplan–Meier table ({a.task.upper()}, {a.modality}). Restricted mean time to "
+                        f"threshold (never = U+1): {fmt(rmst.get('rmst_conn'), '.3g')} connected, "
+                        f"{fmt(rmst.get('rmst_alone'), '.3g')} not connected; never crossed: "
+                        f"{int(rmst.get('never_conn', 0))} / {int(rmst.get('never_alone', 0))}."))
+    return blocks
+
+
+def mixed_block(a: TaskAnalysis) -> Block | None:
+    """The mixed model's likelihood-ratio tests (or why it is absent)."""
+    m = a.hypotheses.mixed if a.hypotheses else None
+    if m is None:
+        return None
+    if not m.available:
+        return Para(f"Mixed model ({m.formula}): not fitted — {m.reason}.")
+    items = [f"{t.name}: χ² = {fmt(t.statistic, '.3g')}, df = {t.df}, p = {_p(t.p_value)}"
+             for t in (m.interaction, m.condition, m.variance) if t is not None]
+    if m.sd_conn is not None:
+        items.append(f"learner SD (random intercept): {fmt(m.sd_conn, '.3g')} connected, "
+                     f"{fmt(m.sd_alone, '.3g')} not connected (similarity units)")
+    items += [f"note: {n}" for n in m.notes]
+    return Bullets((f"Mixed model ({m.formula}, ML fits, statsmodels MixedLM); the condition × unit term tests "
+                    "'learns faster', the per-condition learner variance tests H4:", *items))
 
 
 def hypothesis_rows(a: TaskAnalysis, registry: HypothesisRegistry | None = None) -> Table:
-    """One row per hypothesis that is not per-unit (H2–H4, …), from its main test."""
+    """The paper-compatible lines: one row per hypothesis that is not per-unit (H2–H4, …), from its
+    main t-test."""
     h = a.hypotheses
     rows = []
     for hyp in registry or get_hypotheses():
@@ -127,39 +268,55 @@ def hypothesis_rows(a: TaskAnalysis, registry: HypothesisRegistry | None = None)
         if r.notes:
             extra += "; " + "; ".join(r.notes)
         rows.append((
-            hyp.name, hyp.value_text(h.options), r.test, num(r.statistic, ".2f"), num(r.df, ".1f"),
-            num(r.mean_conn), num(r.mean_alone), format_p(r.p_value), format_p(r.p_one_sided),
-            num(r.cohens_d, ".2f"), _ci(r), f"{r.n_conn} / {r.n_alone}", r.outliers,
-            verdict(r), extra.strip("; "),
+            hyp.name, hyp.value_text(h.options), r.test, fmt(r.statistic, ".2f"), fmt(r.df, ".1f"),
+            fmt(r.mean_conn, ".3f"), fmt(r.mean_alone, ".3f"), _p(r.p_value), _p(r.p_one_sided),
+            fmt(r.cohens_d, ".2f"), f"[{fmt(r.ci_low, '.3f')}, {fmt(r.ci_high, '.3f')}]", f"{r.n_conn} / {r.n_alone}",
+            r.outliers, verdict(r), extra.strip("; "),
         ))
     return Table(
         ("", "value per learner", "test", "t", "df", "μ+", "μ−", "p", "p one-sided", "Cohen's d", "95% CI",
          "n+ / n−", "outliers", "verdict (α = 0.05)", "details"),
         tuple(rows),
-        f"H2–H4 on {a.task.upper()} ({a.modality}). t, d and CI are connected (+) − not connected (−); for H3 "
-        "and H4 lower is better, so a supporting t is negative (the paper prints magnitudes). p is "
-        "two-sided; 'p one-sided' tests 'connected is better'.",
+        f"Paper-compatible lines, H2–H4 on {a.task.upper()} ({a.modality}): the paper's t-tests (H3 on first "
+        "crossings with a code for 'never', whose value changes the answer; H4 on the per-unit SDs, which come "
+        "from the same learners, so it is not a valid test). t, d and CI are connected (+) − not connected (−); "
+        "for H3 and H4 lower is better, so a supporting t is negative (the paper prints magnitudes). p is "
+        "two-sided; 'p one-sided' tests 'connected is better'; — = not computed (see details).",
     )
 
 
-def analysis_blocks(a: TaskAnalysis, registry: HypothesisRegistry | None = None) -> list[Block]:
-    """The blocks of one (task, modality): settings, per-unit tables, the other hypotheses, notes."""
+def analysis_blocks(a: TaskAnalysis, registry: HypothesisRegistry | None = None,
+                    fig_dir: Path | None = None) -> list[Block]:
+    """The blocks of one (task, modality): settings, per-unit tables, the primary tests, H3's
+    Kaplan–Meier curves (a figure in ``fig_dir`` when given), the mixed model, the paper-compatible
+    lines, the summary lines and notes."""
     registry = registry or get_hypotheses()
-    blocks: list[Block] = [Para(
-        f"{a.episodes} evaluation episodes per unit; learners: {len(a.learners.get('connected', []))} connected, "
-        f"{len(a.learners.get('alone', []))} not connected; H3 threshold θ = {a.threshold:g} and H4 convergence "
-        f"unit {a.convergence_unit} from the {a.task} plugin.")]
+    h = a.hypotheses
+    settings = (f"{a.episodes} evaluation episodes per unit; learners: {len(a.learners.get('connected', []))} "
+                f"connected, {len(a.learners.get('alone', []))} not connected; H3 threshold θ = {a.threshold:g} and "
+                f"H4 convergence unit {a.convergence_unit} from the {a.task} plugin.")
+    if h is not None:
+        settings += (f" Primary tests (fixed in the run's config): {h.options.primary_text}; design: {h.design}. "
+                     "No outlier filter on the primary tests.")
+    blocks: list[Block] = [Para(settings)]
     for hyp in registry:
         if hyp.per_unit:
             blocks.append(per_unit_table(a, hyp.name))
             blocks.append(Para(per_unit_summary(a, hyp.name)))
-    if a.hypotheses:
+    if h is not None:
+        if h.valid:
+            blocks.append(primary_rows(a, registry))
+        blocks += km_blocks(a, fig_dir)
+        mixed = mixed_block(a)
+        if mixed is not None:
+            blocks.append(mixed)
         blocks.append(hypothesis_rows(a, registry))
-        blocks.append(Code("\n".join(a.hypotheses.summary())))
-    if a.notes:
-        blocks.append(Bullets(tuple(f"note: {n}" for n in a.notes)))
+        blocks.append(Code("\n".join(h.summary())))
+    notes = [*a.notes, *(h.notes if h is not None else ())]
+    if notes:
+        blocks.append(Bullets(tuple(f"note: {n}" for n in notes)))
     return blocks
 
 
-__all__ = ["ALPHA", "analysis_blocks", "hypothesis_rows", "per_unit_summary", "per_unit_table", "summary_table",
-           "verdict"]
+__all__ = ["ALPHA", "analysis_blocks", "hypothesis_rows", "km_blocks", "line_verdict", "mixed_block",
+           "per_unit_summary", "per_unit_table", "primary_rows", "summary_table", "verdict"]
