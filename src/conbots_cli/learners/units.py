@@ -47,7 +47,7 @@ class UnitPlan:
         if not self.whole_rollouts:
             notes.append(
                 f"{self.steps} steps per unit is not a multiple of the learner's rollout length "
-                f"({self.trained_steps // self.rollouts} steps, A2C's n_steps): each unit trains "
+                f"({self.trained_steps // self.rollouts} steps, e.g. A2C's or PPO's n_steps): each unit trains "
                 f"{self.trained_steps} steps ({self.rollouts} whole rollouts)"
             )
         if not self.whole_episodes:
