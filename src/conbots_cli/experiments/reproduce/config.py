@@ -145,6 +145,12 @@ class EvaluationStageConfig(StrictModel):
     tasks: tuple[str, ...] = ("fc", "wesl")
     episodes: int | None = Field(None, ge=1, description="episodes per task (default: each task's full set, FC 50, WESL 26)")
     seed: int = Field(0, ge=0)
+    coupling: Literal["teacher", "none", "both"] = Field(
+        "both", description="guided (teacher), retention test (none: the learner alone) or both (conbots evaluate --coupling)"
+    )
+    retention: Literal["teacher-visible", "teacher-hidden"] = Field(
+        "teacher-visible", description="the retention test's observation (conbots evaluate --retention; docs/learners.md)"
+    )
 
     @field_validator("tasks")
     @classmethod

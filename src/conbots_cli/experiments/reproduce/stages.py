@@ -199,7 +199,8 @@ def learners(p: Pipeline, teacher_data: Mapping[str, Any], modality: str) -> str
 
 # 5 --------------------------------------------------------------------------------------------
 def evaluate(p: Pipeline, learners_key: str) -> str:
-    """Every snapshot on every task. Returns the scores table's SHA-256."""
+    """Every snapshot on every task, guided and in the retention test by default (``[evaluation]
+    coupling``, ``retention``). Returns the scores table's SHA-256."""
     ec = p.config.evaluation
     stage = Stage(p, "evaluate", f"evaluation on {', '.join(t.upper() for t in ec.tasks)}")
     cfg = ec.model_dump(mode="json")
@@ -223,8 +224,9 @@ def evaluate(p: Pipeline, learners_key: str) -> str:
         if event.kind == "eval_done":
             p.ui.advance(event.value, f"learner {event.learner} {event.condition} {event.text}")
 
-    summary = evaluate_run(run_dir, list(ec.tasks), episodes=ec.episodes, seed=ec.seed, workers=p.workers,
-                           force=force, on_event=on_event, on_plan=on_plan, task_options=p.config.task_options)
+    summary = evaluate_run(run_dir, list(ec.tasks), coupling=ec.coupling, retention=ec.retention, episodes=ec.episodes,
+                           seed=ec.seed, workers=p.workers, force=force, on_event=on_event, on_plan=on_plan,
+                           task_options=p.config.task_options)
     scores = p.file_entry(run_dir / "scores.parquet")
     p.stamp("evaluate", key, cfg, {"learners_key": learners_key}, complete=True,
             outputs={"scores": scores}, seconds=stage.seconds)
@@ -247,6 +249,7 @@ def report(p: Pipeline, scores_sha: str) -> Any:
         return None
     p.ui.progress(None, "statistics and figures")
     result = build_report(p.out / "run", p.out / "report", equal_var=rc.equal_var, outliers=rc.outliers,
+                          retention=p.config.evaluation.retention,
                           teacher_card=card if card.is_file() else None,
                           title=f"conbots reproduce: {p.config.name} ({p.out.name})",
                           notes=p.result.notes,
