@@ -8,7 +8,7 @@ products are not: a row computed alone or among 50 may differ in the last bit, a
 difference occasionally flips the board's rounding to 2 decimals. The result differs from SB3's
 float32 forward pass by at most a few float32 ulps (< 1e-5 board units; tested).
 
-Shared by the SB3 actor-critic algorithms (A2C today) as their
+Shared by the SB3 actor-critic algorithms (A2C and PPO) as their
 :class:`~conbots_cli.learners.protocol.BatchPolicy`.
 """
 
