@@ -23,7 +23,10 @@ Usage::
         --out results.jsonl
 
 One JSON line per (candidate, condition, learner) is written to ``--out`` (resumable: lines already
-there are not recomputed), then the summary table is printed.
+there are not recomputed), then one summary line per (candidate, condition) is printed.
+``--from-run RUN [--coupling none|teacher]`` computes the same summary from a run trained by
+``conbots train-learner`` and scored by ``conbots evaluate`` (its ``scores.csv`` and
+``references.csv``), with no training.
 """
 
 from __future__ import annotations
@@ -41,17 +44,25 @@ from scipy import stats
 
 STEPS_PER_UNIT = 1500
 SMALL = {"policy_kwargs": {"net_arch": [64, 64]}}
+SMALL_FAST = {**SMALL, "batch_size": 64, "learning_starts": 500, "train_freq": 4, "gradient_steps": 1}
 CANDIDATES: dict[str, tuple[str, dict[str, Any]]] = {
     "a2c": ("A2C", {}),
-    "ppo": ("PPO", {}),
-    "sac": ("SAC", {}),
-    "td3": ("TD3", {}),
-    "sac-small": ("SAC", {**SMALL, "batch_size": 64, "learning_starts": 500}),
-    "sac-fast": ("SAC", {**SMALL, "batch_size": 64, "learning_starts": 500, "train_freq": 4, "gradient_steps": 1}),
-    "sac-fast8": ("SAC", {**SMALL, "batch_size": 64, "learning_starts": 500, "train_freq": 8, "gradient_steps": 1}),
-    "td3-fast": ("TD3", {**SMALL, "batch_size": 64, "learning_starts": 500, "train_freq": 4, "gradient_steps": 1}),
-    "ppo-tuned": ("PPO", {"n_steps": 512, "batch_size": 64, "learning_rate": 3e-4, "policy_kwargs": {"log_std_init": -0.5}}),
     "a2c-tuned": ("A2C", {"normalize_advantage": True, "use_rms_prop": False, "learning_rate": 3e-4, "n_steps": 32}),
+    "ppo": ("PPO", {}),
+    "ppo-g0.9": ("PPO", {"gamma": 0.9}),
+    "ppo-tuned": ("PPO", {"n_steps": 512, "batch_size": 64, "learning_rate": 3e-4, "policy_kwargs": {"log_std_init": -0.5}}),
+    "sac": ("SAC", {}),
+    "sac-fast": ("SAC", {"train_freq": 4, "gradient_steps": 1, "gamma": 0.9}),
+    "sac-small": ("SAC", {**SMALL, "batch_size": 64, "learning_starts": 500}),
+    "sac-small-f4": ("SAC", SMALL_FAST),
+    "sac-small-f8": ("SAC", {**SMALL_FAST, "train_freq": 8}),
+    "sac-small-f4-g0.9": ("SAC", {**SMALL_FAST, "gamma": 0.9}),
+    "sac-small-f4-g0.5": ("SAC", {**SMALL_FAST, "gamma": 0.5}),
+    "sac-small-f4-g0": ("SAC", {**SMALL_FAST, "gamma": 0.0}),
+    "sac-small-f4-b256-g0.9": ("SAC", {**SMALL_FAST, "batch_size": 256, "gamma": 0.9}),
+    "td3": ("TD3", {}),
+    "td3-small-f4": ("TD3", SMALL_FAST),
+    "td3-small-f4-g0": ("TD3", {**SMALL_FAST, "gamma": 0.0}),
 }
 """Candidate name → (SB3 class, keyword arguments over SB3's defaults)."""
 
@@ -149,10 +160,32 @@ def summarise(rows: list[dict[str, Any]], motionless: float) -> list[dict[str, A
             "improved": int(np.sum(last < first)), "wilcoxon_p": wilcoxon,
             "median_slope": float(np.median(slopes)), "slope_t_p": slope_p,
             "learns": bool(np.median(last) < np.median(first) and np.median(last) < motionless
-                           and wilcoxon is not None and wilcoxon < 0.05 and np.median(last) < np.median(first)),
+                           and wilcoxon is not None and wilcoxon < 0.05),
             "ms_per_step": float(np.median([r["ms_per_step"] for r in sel])),
         })
     return out
+
+
+def run_rows(run: Path, coupling: str) -> tuple[list[dict[str, Any]], float]:
+    """Rows as :func:`train_learner` gives them, from a ``conbots evaluate``-d run folder: per
+    (condition, learner) the mean FC d_F per unit under ``coupling`` (the score table's key, e.g.
+    ``none`` = retention, ``teacher`` = guided), and the motionless reference's mean d_F."""
+    import csv
+
+    sums: dict[tuple[str, int, int], list[float]] = {}
+    with (run / "scores.csv").open(newline="") as handle:
+        for row in csv.DictReader(handle):
+            if row["task"] == "fc" and row["coupling"] == coupling:
+                sums.setdefault((row["condition"], int(row["learner"]), int(row["unit"])), []).append(float(row["distance"]))
+    with (run / "references.csv").open(newline="") as handle:
+        still = [float(r["distance"]) for r in csv.DictReader(handle)
+                 if r["task"] == "fc" and r["coupling"] == coupling and r["reference"] == "motionless"]
+    rows = []
+    for condition, learner in sorted({(c, l) for c, l, _ in sums}):
+        units = sorted(u for c, l, u in sums if (c, l) == (condition, learner))
+        rows.append({"candidate": run.name, "condition": condition, "learner": learner, "units": units[-1],
+                     "retention_dF": [float(np.mean(sums[condition, learner, u])) for u in units], "ms_per_step": float("nan")})
+    return rows, float(np.mean(still)) if still else float("nan")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -163,8 +196,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--teacher", default="oracle")
     parser.add_argument("--conditions", default="alone,connected")
     parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--out", type=Path, help="JSON lines of the trained learners (resumable)")
+    parser.add_argument("--from-run", type=Path, help="summarise an evaluated conbots run folder instead of training")
+    parser.add_argument("--coupling", default="none", help="with --from-run: the score table's coupling key")
     args = parser.parse_args(argv)
+    if args.from_run is not None:
+        rows, motionless = run_rows(args.from_run, args.coupling)
+        for line in summarise(rows, motionless):
+            print(json.dumps({**line, "coupling": args.coupling}))
+        return
+    if args.out is None:
+        parser.error("--out is required unless --from-run is given")
     done = [json.loads(line) for line in args.out.read_text().splitlines()] if args.out.exists() else []
     have = {(r["candidate"], r["condition"], r["teacher"], r["learner"], r["units"]) for r in done}
     jobs = [(c, cond, args.teacher, i, args.units) for c in args.algo.split(",") for cond in args.conditions.split(",")
