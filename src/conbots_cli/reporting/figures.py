@@ -199,6 +199,7 @@ def learning_curves_figure(
     handles = legend_handles(present) + reference_handles(list(references or {}))
     axes[0][-1].legend(handles=handles, loc="best", fontsize=7, framealpha=0.9)
     title = f"{heading} on {task.upper()}: per-learner mean similarity per game unit"
+    title = title.replace(": ", ":\n", 1)  # two lines: a one-panel figure is narrower than the title
     fig.suptitle(title + (" (top) and raw Fréchet distance (bottom)" if distances else ""), fontsize=11)
     fig.tight_layout()
     return fig
