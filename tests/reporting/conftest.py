@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Collection, Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow as pa
@@ -11,10 +13,20 @@ import pyarrow.csv as pa_csv
 import pytest
 
 
-def hand_made_run(tmp_path: Path, *, paths: bool = False, tasks: tuple[str, ...] = ("fc", "wesl")) -> Path:
+def hand_made_run(
+    tmp_path: Path,
+    *,
+    paths: bool = False,
+    tasks: tuple[str, ...] = ("fc", "wesl"),
+    wiggle: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    drop: Collection[tuple[str, int, int]] = (),
+    extra: Mapping[str, Any] | None = None,
+) -> Path:
     """A small run folder (``tasks``, default fc and wesl; 4 learners per condition, units 0–3, 3 episodes) whose
     per-learner means are known: base(c) + 0.05·u + 0.01·i (connected base 0.4, alone 0.2).
 
+    Episode e adds ``wiggle[e]`` (a sum of 0 keeps the means); ``drop`` leaves out the (condition,
+    learner, unit) triples it lists; ``extra`` adds constant columns (e.g. the evaluation noise).
     With ``paths``, ``RUN/paths/<task>-teacher.npz`` holds a straight path per stored episode
     (targets of 8 points), as ``conbots evaluate`` stores them.
     """
@@ -22,12 +34,14 @@ def hand_made_run(tmp_path: Path, *, paths: bool = False, tasks: tuple[str, ...]
     for condition, base in (("connected", 0.4), ("alone", 0.2)):
         for learner in range(4):
             for unit in range(0, 4):
+                if (condition, learner, unit) in drop:
+                    continue
                 for task in tasks:
-                    for episode in range(3):
+                    for episode, shift in enumerate(wiggle):
                         rows.append({"learner": learner, "seed": 100 + learner, "condition": condition,
                                      "modality": "LH", "unit": unit, "steps": 1500 * unit, "task": task,
-                                     "episode": episode, "similarity": base + 0.05 * unit + 0.01 * learner,
-                                     "distance": 10.0 - unit, "coupling": "teacher"})
+                                     "episode": episode, "similarity": base + 0.05 * unit + 0.01 * learner + shift,
+                                     "distance": 10.0 - unit, "coupling": "teacher", **(extra or {})})
     root = tmp_path / "hand"
     root.mkdir()
     pa_csv.write_csv(pa.Table.from_pylist(rows), root / "scores.csv")

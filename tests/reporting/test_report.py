@@ -295,36 +295,10 @@ def test_robustness_section_values(tmp_path: Path):
 # A hand-made scores table in the documented schema
 
 
-def _hand_made(tmp_path: Path) -> Path:
-    """A run folder with a manifest and a scores.csv whose per-learner means are known: learner i
-    in condition c at unit u scores base(c) + 0.05·u + 0.01·i, constant over its 3 episodes except
-    for ±0.02 that averages out. Learner 3 (alone) lacks unit 2."""
-    rows = []
-    for condition, base in (("connected", 0.4), ("alone", 0.2)):
-        for learner in range(4):
-            for unit in range(0, 4):
-                if condition == "alone" and learner == 3 and unit == 2:
-                    continue
-                for task in ("fc", "wesl"):
-                    for episode, wiggle in enumerate((-0.02, 0.0, 0.02)):
-                        rows.append({"learner": learner, "seed": 100 + learner, "condition": condition,
-                                     "modality": "LH", "unit": unit, "steps": 1500 * unit, "task": task,
-                                     "episode": episode, "similarity": base + 0.05 * unit + 0.01 * learner + wiggle,
-                                     "distance": 10.0 - unit, "coupling": "teacher", "noise": "normal",
-                                     "noise_level": 16.0})
-    root = tmp_path / "hand"
-    root.mkdir()
-    import pyarrow.csv as pa_csv
-
-    pa_csv.write_csv(pa.Table.from_pylist(rows), root / "scores.csv")
-    (root / "manifest.json").write_text(json.dumps({"format": "conbots-learner-run", "config": {
-        "env": {"coupling": {"modality": "LH"}}, "learners": 4, "units": 3, "steps_per_unit": 1500},
-        "teacher": {"spec": "oracle", "kind": "oracle"}, "versions": {"numpy": np.__version__}}))
-    return root
-
-
-def test_hand_made_table_matrices_and_hypotheses(tmp_path: Path):
-    root = _hand_made(tmp_path)
+def test_hand_made_table_matrices_and_hypotheses(make_hand_run, tmp_path: Path):
+    # learner i in condition c at unit u scores base(c) + 0.05·u + 0.01·i, constant over its 3
+    # episodes except for ±0.02 that averages out; learner 3 (alone) lacks unit 2
+    root = make_hand_run(wiggle=(-0.02, 0.0, 0.02), drop={("alone", 3, 2)}, extra={"noise": "normal", "noise_level": 16.0})
     scores = report.load_run(root)
     kept, matrix, dropped = report.learner_matrix(scores.columns, task="fc", condition="alone", units=[1, 2, 3])
     assert kept == [0, 1, 2] and dropped == [3]
