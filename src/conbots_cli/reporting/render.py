@@ -60,6 +60,7 @@ table{border-collapse:collapse;margin:.6em 0 1.2em;font-size:.9em}th,td{border:1
 th{background:#eef2f5}td:first-child,th:first-child{text-align:left}caption{caption-side:top;text-align:left;font-style:italic;padding:.3em 0}
 figure{margin:1em 0}figure img{max-width:100%;border:1px solid #ddd}figcaption{font-style:italic;font-size:.9em}
 pre{background:#f6f8fa;padding:.8em;overflow:auto;font-size:.82em}code{background:#f6f8fa;padding:0 .2em}
+.table-wrap{max-width:100%;overflow-x:auto}
 """
 
 
@@ -77,7 +78,9 @@ def render_html(blocks: Sequence[Block], title: str) -> str:
             caption = f"<caption>{_inline_html(block.caption)}</caption>" if block.caption else ""
             head = "".join(f"<th>{_inline_html(h)}</th>" for h in block.header)
             rows = "".join("<tr>" + "".join(f"<td>{_inline_html(c)}</td>" for c in row) + "</tr>" for row in block.rows)
-            body.append(f"<table>{caption}<thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>")
+            # a wide table scrolls inside its own box instead of widening the page (narrow windows)
+            body.append(f'<div class="table-wrap"><table>{caption}<thead><tr>{head}</tr></thead>'
+                        f"<tbody>{rows}</tbody></table></div>")
         elif isinstance(block, Image):
             data = base64.b64encode(block.path.read_bytes()).decode("ascii")
             alt = html.escape(block.caption)
@@ -89,6 +92,7 @@ def render_html(blocks: Sequence[Block], title: str) -> str:
             body.append(f"<pre>{html.escape(block.text)}</pre>")
     return (
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\"/>\n"
+        "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\"/>\n"
         f"<title>{html.escape(title)}</title>\n<style>{_CSS}</style>\n</head>\n<body>\n"
         + "\n".join(body)
         + "\n</body>\n</html>\n"
