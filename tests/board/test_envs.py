@@ -11,7 +11,6 @@ import warnings
 
 import gymnasium
 import numpy as np
-import pluggy
 import pytest
 from gymnasium.utils.env_checker import check_env
 
@@ -20,39 +19,17 @@ from conbots_cli.board import envs
 from conbots_cli.board import physics
 from conbots_cli.tasks import fc_cursor
 from conbots_cli.tasks.environments import learner_env, task_episodes, teacher_env
-from conbots_cli.runtime.plugins import PROJECT_NAME
 from conbots_cli.tasks import registry as task_registry
-from conbots_cli.tasks import PluginError, TaskHookSpecs, TaskInfo, TaskRegistry, hookimpl
+from conbots_cli.tasks import PluginError
 
-TASK = "testfc"
+import fc_test_plugin
 
-
-class _TestFcPlugin:
-    """FC episodes straight from ``fc_cursor.fc_episode``; offsets like the FC plugin's."""
-
-    @hookimpl
-    def conbots_tasks(self):
-        return [TaskInfo(name=TASK, description="FC for tests", evaluation_size=3, h3_threshold=0.5, h4_convergence_unit=2)]
-
-    @hookimpl
-    def conbots_task_episodes(self, task, purpose, count, seed, options):
-        if task != TASK:
-            return None
-        rng = np.random.default_rng(seed)
-        offset = options.get("offset", "constant")
-        episodes = []
-        for _ in range(count):
-            alpha = 3.0 if offset == "constant" else float(rng.integers(0, 11)) if offset == "random" else float(offset)
-            episodes.append(fc_cursor.fc_episode(alpha))
-        return episodes
+TASK = fc_test_plugin.TASK
 
 
 @pytest.fixture(autouse=True)
 def test_registry(monkeypatch):
-    manager = pluggy.PluginManager(PROJECT_NAME)
-    manager.add_hookspecs(TaskHookSpecs)
-    manager.register(_TestFcPlugin(), name="test-fc")
-    monkeypatch.setattr(task_registry, "_default_registry", TaskRegistry(manager))
+    fc_test_plugin.install(monkeypatch)
 
 
 def _fc_target(step: int, alpha: float = 3.0) -> tuple[float, float]:

@@ -8,46 +8,26 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
-import pluggy
 import pytest
 
 from conbots_cli.tasks.environments import learner_env
 from conbots_cli.board import physics
 from conbots_cli.tasks import fc_cursor
-from conbots_cli.runtime.plugins import PROJECT_NAME
-from conbots_cli.tasks import registry as task_registry
 import conbots_cli.teachers as teachers
 from conbots_cli.teachers.archive import ARCHIVE_PARAMETERS
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.io import sha256_file
-from conbots_cli.tasks import TaskHookSpecs, TaskInfo, TaskRegistry, hookimpl
+import fc_test_plugin
 from reference_data import ARCHIVES
 
 HH_ARCHIVE = ARCHIVES / "HH_teacher.zip"
-TASK = "testfc"
 
 needs_archives = pytest.mark.skipif(not HH_ARCHIVE.is_file(), reason=f"{HH_ARCHIVE} is absent")
 
 
-class _TestFcPlugin:
-    """FC episodes with the constant offset, straight from fc_cursor.fc_episode."""
-
-    @hookimpl
-    def conbots_tasks(self):
-        return [TaskInfo(name=TASK, description="FC for tests", evaluation_size=3, h3_threshold=0.5, h4_convergence_unit=2)]
-
-    @hookimpl
-    def conbots_task_episodes(self, task, purpose, count, seed, options):
-        return [fc_cursor.fc_episode(3.0) for _ in range(count)] if task == TASK else None
-
-
 @pytest.fixture
 def test_task(monkeypatch):
-    manager = pluggy.PluginManager(PROJECT_NAME)
-    manager.add_hookspecs(TaskHookSpecs)
-    manager.register(_TestFcPlugin(), name="test-fc")
-    monkeypatch.setattr(task_registry, "_default_registry", TaskRegistry(manager))
-    return TASK
+    return fc_test_plugin.install(monkeypatch)
 
 
 def _random_weights(seed: int = 0, dtype=np.float64) -> dict[str, np.ndarray]:
