@@ -21,9 +21,11 @@ def km_figure(km: KaplanMeier, threshold: float, title: str) -> Figure:
     after each unit; y is the fraction of learners whose similarity has not yet exceeded θ."""
     fig = Figure(figsize=(5.0, 3.4))
     ax = fig.add_subplot(1, 1, 1)
-    for condition, curve in (("connected", km.survival_conn), ("alone", km.survival_alone)):
+    # not connected first and wider, connected dashed on top: equal curves stay visible as two
+    for condition, curve, style, width in (("alone", km.survival_alone, "-", 3.0),
+                                           ("connected", km.survival_conn, "--", 2.0)):
         ax.step(km.units, curve, where="post", color=CONDITION_COLORS[condition], label=CONDITION_LABELS[condition],
-                linewidth=2)
+                linestyle=style, linewidth=width)
     ax.set_xlabel("game unit")
     ax.set_ylabel(f"fraction not yet above θ = {threshold:g}")
     ax.set_ylim(-0.03, 1.03)

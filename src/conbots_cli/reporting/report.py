@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from conbots_cli.analysis import paper_numbers
-from conbots_cli.analysis.hypotheses import HypothesisRegistry, get_hypotheses
+from conbots_cli.analysis.hypotheses import HypothesisRegistry, get_hypotheses, stats_options
 from conbots_cli.analysis.ttest import OUTLIER_RULES, ttest_name
 from conbots_cli.errors import ConbotsError
 from conbots_cli.evaluation.references import REFERENCE_LABELS
@@ -212,6 +212,7 @@ def _analyse_all(scores: RunScores, tasks: Sequence[str], options: Mapping[str, 
                 scores, task, modality, coupling=coupling, equal_var=options["equal_var"],
                 outliers=options["outliers"], threshold=options["h3_thresholds"].get(task),
                 convergence_unit=options["h4_convergence_units"].get(task), hypotheses=registry,
+                stats_options=options["stats"],
             ))
     return analyses
 
@@ -349,7 +350,7 @@ def _task_section(scores: RunScores, task: str, analyses: Sequence[TaskAnalysis]
         if len(analyses) > 1:
             blocks.append(Heading(4, f"{task.upper()}, modality {a.modality}"))
         blocks.append(_curve_table(a))
-        blocks += analysis_blocks(a, registry)
+        blocks += analysis_blocks(a, registry, fig_dir=fig_dir)
     figure = _task_figure(scores, analyses[0], letters, fig_dir, say, section, suffix)
     if figure is not None:
         blocks.append(figure)
@@ -413,6 +414,10 @@ def build_report(
     thresholds: Mapping[str, float] | None = None,
     convergence_units: Mapping[str, int] | None = None,
     hypotheses: HypothesisRegistry | None = None,
+    primary: str = "valid",
+    paired: bool | None = None,
+    h3_never: str = "U+1",
+    mixed_model: bool = True,
 ) -> ReportResult:
     """Write the report of the run folder ``run`` into ``out`` (default ``RUN/report``).
 
@@ -427,7 +432,10 @@ def build_report(
     ``title`` heads the report (default: the run folder's name); ``notes`` are shown with the
     report's own notes (e.g. the pipeline's); ``thresholds`` and ``convergence_units`` override
     tasks' H3 thresholds and H4 convergence units by task name (stated in the report);
-    ``hypotheses`` is the hypothesis registry (default: the built-ins and the installed plugins').
+    ``hypotheses`` is the hypothesis registry (default: the built-ins and the installed plugins');
+    ``primary`` (``"valid"`` or ``"paper"``), ``paired`` (``None``: the run's ``paired_seeds``),
+    ``h3_never`` and ``mixed_model`` are the statistics options of
+    :class:`~conbots_cli.analysis.hypotheses.HypothesisOptions` (docs/statistics.md).
     Returns the files written.
     """
     say = progress or (lambda text: None)
@@ -447,7 +455,8 @@ def build_report(
     options = {"test": ttest_name(equal_var), "equal_var": equal_var, "outliers": outliers, "coupling": guided_key,
                "retention": retention_key, "learning_test": LEARNING_TEST, "learning_slope": LEARNING_SLOPE,
                "teacher_card": None if teacher_card is None else str(teacher_card),
-               "h3_thresholds": thresholds, "h4_convergence_units": convergence_units}
+               "h3_thresholds": thresholds, "h4_convergence_units": convergence_units,
+               "stats": stats_options(scores.manifest, primary, paired, h3_never, mixed_model)}
     run_modality = _run_modality(scores)
     retained = [] if retention_key is None else _analyse_all(scores, tasks, options, run_modality, registry, say,
                                                              retention_key)

@@ -104,12 +104,16 @@ def analyse_task(
     threshold: float | None = None,
     convergence_unit: int | None = None,
     hypotheses: HypothesisRegistry | None = None,
+    stats_options: dict[str, Any] | None = None,
 ) -> TaskAnalysis:
     """Per-learner matrices and the registered hypotheses for one task and modality.
 
     ``threshold`` and ``convergence_unit`` override the task's own H3 threshold and H4
     convergence unit (``None``: the plugin's values); ``hypotheses`` is the registry to run (default:
-    :func:`conbots_cli.analysis.hypotheses.get_hypotheses`).
+    :func:`conbots_cli.analysis.hypotheses.get_hypotheses`); ``stats_options`` are further
+    :class:`~conbots_cli.analysis.hypotheses.HypothesisOptions` fields (``paired``, ``primary``,
+    ``h3_never``, ``mixed_model``). The learner ids go with the matrices, so paired tests match
+    learners by id.
     """
     columns = scores.columns
     info = get_task(task).info
@@ -146,8 +150,10 @@ def analyse_task(
     if not units:
         notes.append("no trained game unit (unit >= 1) in the scores table")
     elif all(c in similarity and similarity[c].shape[0] >= 1 for c in CONDITIONS):
-        options = HypothesisOptions(threshold, convergence_unit, equal_var, outliers)  # type: ignore[arg-type]
-        result = run_hypotheses(similarity["connected"], similarity["alone"], options, task=task, registry=hypotheses)
+        options = HypothesisOptions(threshold, convergence_unit, equal_var, outliers,  # type: ignore[arg-type]
+                                    **(stats_options or {}))
+        result = run_hypotheses(similarity["connected"], similarity["alone"], options, task=task, registry=hypotheses,
+                                learner_ids=(learners["connected"], learners["alone"]))
     else:
         notes.append("the run lacks one of the two conditions: no hypothesis test")
     if units and units != list(range(1, len(units) + 1)):

@@ -5,7 +5,13 @@ Where to add a hypothesis: a module in this package with a ``HYPOTHESIS`` object
 ``conbots_hypotheses`` (:mod:`conbots_cli.analysis.hookspecs`).
 """
 
-from conbots_cli.analysis.hypotheses.protocol import Hypothesis, HypothesisOptions, HypothesisResult, PerUnitResult
+from conbots_cli.analysis.hypotheses.protocol import (
+    Hypothesis,
+    HypothesisOptions,
+    HypothesisResult,
+    PerUnitResult,
+    stats_options,
+)
 from conbots_cli.analysis.hypotheses.registry import BUILTINS, HypothesisRegistry, get_hypotheses
 from conbots_cli.analysis.hypotheses.report import HypothesesReport, hypotheses_report, run_hypotheses
 
@@ -20,4 +26,5 @@ __all__ = [
     "get_hypotheses",
     "hypotheses_report",
     "run_hypotheses",
+    "stats_options",
 ]

@@ -17,6 +17,7 @@ game unit (medians, p, t, d, CI of each unit's test); any other gets one row of 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
@@ -101,6 +102,19 @@ class HypothesisOptions:
         }
 
 
+def stats_options(manifest: Mapping[str, Any], primary: str = "valid", paired: bool | None = None,
+                  h3_never: str = "U+1", mixed_model: bool = True) -> dict[str, Any]:
+    """The :class:`HypothesisOptions` statistics fields of a report on the run whose manifest is
+    ``manifest``: ``paired=None`` becomes the run's ``config.paired_seeds`` (fixed before the run:
+    learner i of both conditions shares its seeds), ``False`` when the manifest does not say."""
+    if paired is None:
+        config = manifest.get("config") if isinstance(manifest, Mapping) else None
+        paired = bool(config.get("paired_seeds", False)) if isinstance(config, Mapping) else False
+    options = {"paired": bool(paired), "primary": primary, "h3_never": h3_never, "mixed_model": bool(mixed_model)}
+    HypothesisOptions(0.5, 0, **options)  # the one-line errors of a bad choice
+    return options
+
+
 @runtime_checkable
 class HypothesisResult(Protocol):
     """What a hypothesis returns (e.g. :class:`~conbots_cli.analysis.results.TestResult`,
@@ -171,4 +185,5 @@ def no_details(result: HypothesisResult) -> str:
     return ""
 
 
-__all__ = ["Hypothesis", "HypothesisOptions", "NEVER_CODES", "PRIMARY_CHOICES", "HypothesisResult", "PerUnitResult", "no_details"]
+__all__ = ["Hypothesis", "HypothesisOptions", "NEVER_CODES", "PRIMARY_CHOICES", "HypothesisResult", "PerUnitResult", "no_details",
+           "stats_options"]

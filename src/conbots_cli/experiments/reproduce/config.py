@@ -161,10 +161,23 @@ class EvaluationStageConfig(StrictModel):
 
 
 class ReportStageConfig(StrictModel):
-    """``conbots report`` options."""
+    """``conbots report`` options (docs/statistics.md). ``equal_var``, ``outliers`` and ``h3_never``
+    set the paper-compatible t-tests; ``primary`` says which tests give the verdicts, fixed here
+    before the run (``valid``: the project's primary tests; ``paper``: the paper's arithmetic);
+    ``paired`` compares learners of the same id as pairs (``auto``: when ``learners.paired_seeds``)."""
 
     equal_var: bool = False
-    outliers: Literal["none", "tukey"] = "none"
+    outliers: Literal["none", "tukey"] = Field("none", description="tukey: the paper-compatible lines only; it inflates their type I error")
+    primary: Literal["valid", "paper"] = "valid"
+    paired: Literal["auto", "yes", "no"] = "auto"
+    h3_never: Literal["U+1", "U"] = "U+1"
+    mixed_model: bool = Field(True, description="fit the learner x unit mixed model when statsmodels is installed")
+
+    def report_kwargs(self, paired_seeds: bool) -> dict[str, Any]:
+        """The keyword arguments of :func:`conbots_cli.reporting.report.build_report` this stage sets."""
+        paired = paired_seeds if self.paired == "auto" else self.paired == "yes"
+        return {"equal_var": self.equal_var, "outliers": self.outliers, "primary": self.primary, "paired": paired,
+                "h3_never": self.h3_never, "mixed_model": self.mixed_model}
 
 
 class ReproduceConfig(StrictModel):

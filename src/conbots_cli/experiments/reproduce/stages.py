@@ -248,7 +248,7 @@ def report(p: Pipeline, scores_sha: str) -> Any:
         stage.skip("report already written for these scores")
         return None
     p.ui.progress(None, "statistics and figures")
-    result = build_report(p.out / "run", p.out / "report", equal_var=rc.equal_var, outliers=rc.outliers,
+    result = build_report(p.out / "run", p.out / "report", **rc.report_kwargs(p.config.learners.paired_seeds),
                           retention=p.config.evaluation.retention,
                           teacher_card=card if card.is_file() else None,
                           title=f"conbots reproduce: {p.config.name} ({p.out.name})",

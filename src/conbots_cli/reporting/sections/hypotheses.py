@@ -77,6 +77,8 @@ def _cell(a: TaskAnalysis, name: str, per_unit: bool) -> str:
         if per_unit:
             supported = sum(line_verdict(x) == "supported" for x in lines)
             return f"{supported} / {len(lines)} units supported (Holm)"
+        if not lines[0].testable:
+            return f"{line_verdict(lines[0])}, {lines[0].test}"
         return f"{line_verdict(lines[0])} ({lines[0].test}, p {_p(lines[0].p_value)})"
     tests = h.results[name].tests()
     if per_unit:
