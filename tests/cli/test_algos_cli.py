@@ -9,14 +9,7 @@ from conbots_cli.cli import main
 from conbots_cli.runtime.plugins import hookimpl, plugin_manager
 from conbots_cli.learners.named import named_algorithm
 from conbots_cli.learners.sac import SAC_ALGORITHM
-
-
-def _one_error_line(capsys) -> str:
-    captured = capsys.readouterr()
-    assert "Traceback" not in captured.err + captured.out
-    lines = [line for line in captured.err.splitlines() if line.strip()]
-    assert len(lines) == 1, captured.err
-    return lines[0]
+from error_lines import one_error_line as _one_error_line
 
 
 def test_algos_lists_the_registry_with_sources_and_defaults(capsys, monkeypatch):

@@ -31,6 +31,7 @@ from conbots_cli.runtime.runs import RunLayout
 from conbots_cli.learners.snapshots import read_card
 from conbots_cli.teachers import OracleTeacher, load_archive_teacher
 from reference_data import ARCHIVES
+from error_lines import one_error_line as _error
 
 HH = ARCHIVES / "HH_teacher.zip"
 
@@ -264,14 +265,6 @@ def test_eval_noise_override_is_recorded(run_copy):
     evaluate_run(run_copy, ["fc"], episodes=2, noise="none")
     table = pq.read_table(run_copy / "scores.parquet").to_pydict()
     assert set(table["noise"]) == {"none"} and set(table["noise_level"]) == {0.0}
-
-
-def _error(capsys) -> str:
-    captured = capsys.readouterr()
-    assert "Traceback" not in captured.err + captured.out
-    lines = [line for line in captured.err.splitlines() if line.strip()]
-    assert len(lines) == 1, captured.err
-    return lines[0]
 
 
 def test_evaluate_errors_are_one_line(run_copy, tmp_path, capsys):

@@ -26,6 +26,7 @@ from conbots_cli.learners.units import unit_plan
 from conbots_cli.runtime.runs import RunLayout
 from conbots_cli.teachers import OracleTeacher
 from reference_data import ARCHIVES
+from error_lines import one_error_line as _error
 
 HH = ARCHIVES / "HH_teacher.zip"
 
@@ -202,14 +203,6 @@ def test_results_do_not_depend_on_the_number_of_workers(tmp_path):
     train_run(tmp_path / "two", config, workers=2)
     assert weights_of(tmp_path / "one") == weights_of(tmp_path / "two")
     assert len(weights_of(tmp_path / "one")) == 8
-
-
-def _error(capsys) -> str:
-    captured = capsys.readouterr()
-    assert "Traceback" not in captured.err + captured.out
-    lines = [line for line in captured.err.splitlines() if line.strip()]
-    assert len(lines) == 1, captured.err
-    return lines[0]
 
 
 ARGS = ["--learners", "1", "--units", "1", "--steps-per-unit", "25", "--conditions", "alone"]
