@@ -24,7 +24,7 @@ def test_figure_input_holds_the_median_learners_paths_and_scores(hand_run_with_p
     analysis = report.analyse_task(scores, "wesl", "LH")
     data = figure_input(scores, analysis, ["b"])
     assert not isinstance(data, str)
-    assert data.unit == 3 and data.units == (1, 2, 3) and data.selection == ("b",)
+    assert data.unit == 3 and data.units == (0, 1, 2, 3) and data.selection == ("b",)
     assert data.learners == {"connected": "learner 1", "alone": "learner 1"}  # lower middle of 4
     assert choose_learner(analysis, "connected") == 1
     assert len(data.targets) == 3 and data.targets[0].shape == (8, 2)
@@ -80,4 +80,4 @@ def test_a_third_party_task_contributes_its_figure(make_hand_run, tmp_path: Path
     received = DotsPlugin.received[-1]
     assert received.task == "dots" and received.episode_names == ("episode 0", "episode 1", "episode 2")
     assert not any(math.isnan(s) for s in received.similarity["alone"])
-    assert np.asarray(received.curve["connected"]).shape == (4, 3)
+    assert np.asarray(received.curve["connected"]).shape == (4, 4)  # units 0..3: the untrained unit 0 first

@@ -74,8 +74,11 @@ def figure_input(scores: RunScores, a: TaskAnalysis, selection: Sequence[str] | 
             per_episode.append(arrays["paths"][int(rows[0]), : arrays["lengths"][int(rows[0])]] if rows.size else None)
         paths[condition] = tuple(per_episode)
         similarity[condition], distance[condition] = _episode_scores(scores, a, condition, int(learner), unit, n)
+    # the learning curve with the untrained unit 0 when the run has it (and every condition has learners there)
+    with_zero = bool(a.curve_similarity) and all(m.shape[0] for m in a.curve_similarity.values())
+    units, curve = (tuple(a.curve_units), a.curve_similarity) if with_zero else (tuple(a.units), a.similarity)
     return TaskFigureInput(
-        task=a.task, modality=a.modality, coupling=a.coupling, units=tuple(a.units), curve=a.similarity, unit=unit,
+        task=a.task, modality=a.modality, coupling=a.coupling, units=units, curve=curve, unit=unit,
         learners={c: f"learner {who[c]}" for c in CONDITIONS}, episode_names=tuple(f"episode {e}" for e in range(n)),
         targets=targets, paths=paths, similarity=similarity, distance=distance, selection=tuple(selection or ()),
     )

@@ -73,7 +73,8 @@ def task_figure(figure_input: TaskFigureInput, names: Sequence[str]) -> Figure |
     drawings = letter_drawings(figure_input, names)
     if not drawings:
         return None
-    fig = wesl_figure(figure_input.curve, drawings, modality=figure_input.modality, unit=int(figure_input.unit))
+    fig = wesl_figure(figure_input.curve, drawings, modality=figure_input.modality, unit=int(figure_input.unit),
+                      units=figure_input.units)
     who = figure_input.learners
     fig.set_label(f"WESL (the paper's Figure 3): (A) learning curve; (B) letters drawn after game unit "
                   f"{figure_input.unit} by {who['connected']} (connected) and {who['alone']} (not connected), the "
@@ -138,11 +139,13 @@ def letters_figure(drawings: Sequence[LetterDrawing], unit: int) -> Figure:
 
 
 def wesl_figure(
-    curve: Mapping[str, ArrayLike], drawings: Sequence[LetterDrawing], *, modality: str, unit: int
+    curve: Mapping[str, ArrayLike], drawings: Sequence[LetterDrawing], *, modality: str, unit: int,
+    units: Sequence[int] | None = None,
 ) -> Figure:
     """The paper's Figure 3: (A) the WESL learning curve, (B) the letters grid.
 
-    ``curve[condition]`` is ``(n_learners, n_units)``; ``drawings`` come from one connected and one
+    ``curve[condition]`` is ``(n_learners, n_units)`` over the game ``units`` (default 1..n; the
+    report passes 0..U with the untrained unit 0); ``drawings`` come from one connected and one
     not connected learner at game ``unit``.
     """
     if not drawings:
@@ -150,7 +153,7 @@ def wesl_figure(
     fig = plt.figure(figsize=(4.8 + 1.6 * len(drawings), 5.4))
     outer = fig.add_gridspec(1, 2, width_ratios=[4.2, 1.6 * len(drawings)], wspace=0.18, bottom=0.14)
     ax = fig.add_subplot(outer[0, 0])
-    box_panel(ax, curve, f"(A) WESL learning curve, {modality}")
+    box_panel(ax, curve, f"(A) WESL learning curve, {modality}", units=units)
     present = [c for c in CONDITIONS if c in curve]
     ax.legend(handles=legend_handles(present), loc="best", fontsize=8, framealpha=0.9)
     _letters_grid(fig, outer[0, 1], drawings)
