@@ -89,7 +89,7 @@ def mixed_model(conn: NDArray[np.float64], alone: NDArray[np.float64]) -> MixedM
     if n_units < 2:
         return MixedModelResult(False, "needs at least 2 game units")
     data = long_table(conn, alone)
-    if float(np.var(data["score"])) == 0.0:
+    if float(np.ptp(data["score"].to_numpy())) == 0.0:
         return MixedModelResult(False, "every score is the same: nothing to model")
     notes: list[str] = []
     with warnings.catch_warnings(record=True) as caught:

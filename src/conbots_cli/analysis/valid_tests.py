@@ -77,6 +77,12 @@ def _line(hypothesis: str, role: str, test: str, c: NDArray[np.float64], a: NDAr
                     paired=paired, unit=unit, **base)  # type: ignore[arg-type]
 
 
+def _constant(x: NDArray[np.float64]) -> bool:
+    """All values equal up to round-off (1e-12 relative): differences of scores carry ulp errors
+    (0.4 − 0.3 ≠ 0.3 − 0.2 in floats), which would give a t of 10^15 instead of "no variance"."""
+    return bool(np.ptp(x) <= 1e-12 * max(1.0, float(np.max(np.abs(x)))))
+
+
 def _better(estimate: float, higher_is_better: bool) -> bool | None:
     if not math.isfinite(estimate) or estimate == 0.0:
         return None if not math.isfinite(estimate) else False
@@ -107,7 +113,7 @@ def location_lines(c: ArrayLike, a: ArrayLike, *, hypothesis: str, higher_is_bet
         return _with(first, reason=why), _with(second, reason=why)
     if paired:
         d = c - a
-        if np.all(d == d[0]):
+        if _constant(d):
             why = ("every pair has the same score in both conditions" if d[0] == 0 else
                    f"every pair differs by the same {d[0]:+.3g}: no variance to test")
             est = float(d[0])
@@ -123,7 +129,7 @@ def location_lines(c: ArrayLike, a: ArrayLike, *, hypothesis: str, higher_is_bet
         second = _with(second, statistic=float(w.statistic), p_value=float(w.pvalue), estimate=est_w,
                        better=_better(est_w, higher_is_better))
         return first, second
-    if np.all(c == c[0]) and np.all(a == a[0]):
+    if _constant(c) and _constant(a):
         est = float(c[0] - a[0])
         why = "both conditions constant" + (" and equal" if est == 0 else " (complete separation, zero variance)")
         return (_with(first, reason=why, estimate=est, better=_better(est, higher_is_better)),
