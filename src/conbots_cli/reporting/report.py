@@ -287,7 +287,8 @@ def _curve_table(a: TaskAnalysis) -> Table:
                   "median d_F conn."), tuple(rows),
                  f"Learning curve on {a.task.upper()} ({a.modality}, {SECTION_WORDS[_section_of(a)]}): median over "
                  "learners with every unit of the per-learner mean similarity (0–1) and raw Fréchet distance "
-                 "(board units); the last rows are the reference lines (one value each).")
+                 "(board units)" + ("; the last rows are the reference lines (one value each)." if a.references
+                                    else "; no reference lines stored for this evaluation."))
 
 
 def _section_of(a: TaskAnalysis) -> str:
