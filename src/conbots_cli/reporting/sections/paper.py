@@ -11,7 +11,11 @@ from conbots_cli.runtime.text import format_p
 
 
 def _run_median(a: TaskAnalysis, condition: str, j: int | None) -> str:
-    return num(a.median(condition, j)) if j is not None and condition in a.similarity else "—"
+    """The run's mean over learners at unit position ``j``: the paper's table columns are means
+    (the paper's μAUC is rebuilt from them, 4.969 vs 4.971), so means are compared with means."""
+    if j is None or condition not in a.similarity or not a.similarity[condition].shape[0]:
+        return "—"
+    return num(float(a.similarity[condition][:, j].mean()))
 
 
 def _h1_units(a: TaskAnalysis) -> dict[int, TestResult]:
@@ -38,11 +42,12 @@ def h1_beside_paper(a: TaskAnalysis) -> Table:
             rows.append((str(u), "—", "—", "—", _run_median(a, "alone", j), _run_median(a, "connected", j),
                          format_p(r.p_value) if r else "—"))
     return Table(
-        ("game unit", "paper: not connected", "paper: connected", "paper: p", "run: not connected",
-         "run: connected", "run: p"),
+        ("game unit", "paper: not connected", "paper: connected", "paper: p", "run: not connected (mean)",
+         "run: connected (mean)", "run: p"),
         tuple(rows),
         f"{a.task.upper()} H1: the paper's Table {paper_numbers.table_number('H1', a.task)} (paper's scale) beside "
-        "this run (conbots scale).",
+        "this run (conbots scale): means over learners beside the paper's columns, which are means (its μAUC "
+        "is their trapezoid area); run: p is the paper-compatible t-test's.",
     )
 
 
