@@ -21,7 +21,7 @@ from conbots_cli.learners.recommended import SAC_FAST
 from conbots_cli.learners.references import HEURISTIC_ALGORITHM, MOTIONLESS_ALGORITHM
 from conbots_cli.learners.sac import SAC_ALGORITHM
 from conbots_cli.learners.td3 import TD3_ALGORITHM
-from conbots_cli.runtime.plugins import PluginError, add_hookspecs, plugin_manager as shared_plugin_manager
+from conbots_cli.runtime.plugins import PluginError, add_hookspecs, declarations, plugin_manager as shared_plugin_manager
 
 DEFAULT_ALGORITHM = "a2c"
 """The paper's learner (SB3-default A2C); a run config without ``algo`` uses it."""
@@ -65,12 +65,7 @@ def algorithm_plugins(manager: pluggy.PluginManager | None = None) -> dict[str, 
     else:
         add_hookspecs(manager, LearnerHookSpecs)
     found: dict[str, tuple[LearnerAlgorithm, str | None]] = {name: (a, None) for name, a in BUILTIN_ALGORITHMS.items()}
-    for impl in manager.hook.conbots_learner_algorithms.get_hookimpls():
-        plugin = impl.plugin_name
-        try:
-            declared = list(impl.function())
-        except Exception as exc:  # a third party's bug must not become our traceback
-            raise PluginError(f"plugin {plugin!r}: conbots_learner_algorithms failed: {exc}") from exc
+    for plugin, declared in declarations(manager, "conbots_learner_algorithms"):
         for algorithm in declared:
             name = getattr(algorithm, "name", None)
             if not isinstance(name, str) or not name or name != name.lower():

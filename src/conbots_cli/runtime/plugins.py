@@ -29,6 +29,7 @@ Tests and callers that want toy plugins without touching the process's manager u
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import pluggy
 
@@ -92,11 +93,27 @@ def add_hookspecs(manager: pluggy.PluginManager, specs: object) -> None:
         raise PluginError(f"plugin {plugin!r}: {exc}") from exc
 
 
+def declarations(manager: pluggy.PluginManager, hook_name: str) -> list[tuple[str, list[Any]]]:
+    """``(plugin name, declared entries)`` of every plugin implementing the declaration hook
+    ``hook_name`` (e.g. ``conbots_tasks``), in registration order: the one loop of the task,
+    hypothesis and learner-algorithm registries. The hook's specification must have been added
+    (:func:`add_hookspecs`). A hook that raises is a :class:`PluginError` naming the plugin."""
+    declared = []
+    for impl in getattr(manager.hook, hook_name).get_hookimpls():
+        try:
+            entries = list(impl.function())
+        except Exception as exc:  # a third party's bug must not become our traceback
+            raise PluginError(f"plugin {impl.plugin_name!r}: {hook_name} failed: {exc}") from exc
+        declared.append((impl.plugin_name, entries))
+    return declared
+
+
 __all__ = [
     "ENTRY_POINT_GROUP",
     "PROJECT_NAME",
     "PluginError",
     "add_hookspecs",
+    "declarations",
     "hookimpl",
     "hookspec",
     "new_plugin_manager",

@@ -20,7 +20,7 @@ import pluggy
 from numpy.typing import NDArray
 
 from conbots_cli.board.physics import BOARD_SIZE
-from conbots_cli.runtime.plugins import PluginError, add_hookspecs, new_plugin_manager, plugin_manager
+from conbots_cli.runtime.plugins import PluginError, add_hookspecs, declarations, new_plugin_manager, plugin_manager
 from conbots_cli.tasks.hookspecs import Purpose, Score, TaskFigureInput, TaskHookSpecs, TaskInfo
 
 if TYPE_CHECKING:  # matplotlib is heavy: imported only when a task returns a figure
@@ -159,15 +159,7 @@ class TaskRegistry:
         add_hookspecs(manager, TaskHookSpecs)
         self._manager = manager
         self._tasks: dict[str, Task] = {}
-        for plugin in manager.get_plugins():
-            name = manager.get_name(plugin) or repr(plugin)
-            impl = getattr(plugin, "conbots_tasks", None)
-            if impl is None:
-                continue
-            try:
-                declared = list(impl())
-            except Exception as exc:  # a third party's bug must not become our traceback
-                raise PluginError(f"plugin {name!r}: conbots_tasks failed: {exc}") from exc
+        for name, declared in declarations(manager, "conbots_tasks"):
             for info in declared:
                 info = validate_info(info, name)
                 if info.name in self._tasks:

@@ -13,7 +13,7 @@ import pluggy
 from conbots_cli.analysis.hookspecs import HypothesisHookSpecs
 from conbots_cli.analysis.hypotheses import h1_units, h2_auc, h3_crossing, h4_variability
 from conbots_cli.analysis.hypotheses.protocol import Hypothesis
-from conbots_cli.runtime.plugins import PluginError, add_hookspecs, plugin_manager
+from conbots_cli.runtime.plugins import PluginError, add_hookspecs, declarations, plugin_manager
 
 BUILTINS: tuple[Hypothesis, ...] = (
     h1_units.HYPOTHESIS,
@@ -39,15 +39,7 @@ class HypothesisRegistry:
         manager = manager if manager is not None else plugin_manager()
         add_hookspecs(manager, HypothesisHookSpecs)
         self._entries: dict[str, Hypothesis] = {h.name: h for h in BUILTINS}
-        for plugin in manager.get_plugins():
-            impl = getattr(plugin, "conbots_hypotheses", None)
-            if impl is None:
-                continue
-            name = manager.get_name(plugin) or repr(plugin)
-            try:
-                declared = list(impl())
-            except Exception as exc:  # a third party's bug must not become our traceback
-                raise PluginError(f"plugin {name!r}: conbots_hypotheses failed: {exc}") from exc
+        for name, declared in declarations(manager, "conbots_hypotheses"):
             for entry in declared:
                 entry = _check(entry, name)
                 if entry.name in self._entries:
