@@ -97,11 +97,12 @@ def declarations(manager: pluggy.PluginManager, hook_name: str) -> list[tuple[st
     """``(plugin name, declared entries)`` of every plugin implementing the declaration hook
     ``hook_name`` (e.g. ``conbots_tasks``), in registration order: the one loop of the task,
     hypothesis and learner-algorithm registries. The hook's specification must have been added
-    (:func:`add_hookspecs`). A hook that raises is a :class:`PluginError` naming the plugin."""
+    (:func:`add_hookspecs`). A hook returning ``None`` declares nothing; one that raises is a
+    :class:`PluginError` naming the plugin."""
     declared = []
     for impl in getattr(manager.hook, hook_name).get_hookimpls():
         try:
-            entries = list(impl.function())
+            entries = list(impl.function() or ())  # None: declares nothing
         except Exception as exc:  # a third party's bug must not become our traceback
             raise PluginError(f"plugin {impl.plugin_name!r}: {hook_name} failed: {exc}") from exc
         declared.append((impl.plugin_name, entries))

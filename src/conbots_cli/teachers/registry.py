@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import torch as th
 
 from conbots_cli.data.expert import ExpertDataset
-from conbots_cli.runtime.plugins import PluginError, add_hookspecs, plugin_manager
+from conbots_cli.runtime.plugins import PluginError, add_hookspecs, declarations, plugin_manager
 from conbots_cli.teachers.gail.config import GailConfig
 from conbots_cli.teachers.gail.trainer import GailTrainer
 from conbots_cli.teachers.hookspecs import TeacherHookSpecs
@@ -91,12 +91,14 @@ def teacher_algorithms() -> dict[str, TeacherAlgorithm]:
     found = {entry.name: entry for entry in BUILT_IN}
     manager = plugin_manager()
     add_hookspecs(manager, TeacherHookSpecs)
-    for declared in manager.hook.conbots_teacher_algorithms():
-        for entry in declared or ():
+    for plugin, declared in declarations(manager, "conbots_teacher_algorithms"):
+        for entry in declared:
             if not isinstance(entry, TeacherAlgorithm):
-                raise PluginError(f"conbots_teacher_algorithms must return TeacherAlgorithm objects, got {type(entry).__name__}")
+                raise PluginError(
+                    f"plugin {plugin!r}: conbots_teacher_algorithms must return TeacherAlgorithm objects, got {type(entry).__name__}"
+                )
             if entry.name in found:
-                raise PluginError(f"teacher algorithm {entry.name!r} is declared twice")
+                raise PluginError(f"teacher algorithm {entry.name!r} of plugin {plugin!r} is declared twice")
             found[entry.name] = entry
     return found
 
