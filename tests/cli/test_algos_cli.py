@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import re
 
-from conbots_cli.cli import main
+from conbots_cli.cli import algos, main
 from conbots_cli.runtime.plugins import hookimpl, plugin_manager
 from conbots_cli.learners.named import named_algorithm
 from conbots_cli.learners.sac import SAC_ALGORITHM
@@ -13,7 +13,7 @@ from error_lines import one_error_line as _one_error_line
 
 
 def test_algos_lists_the_registry_with_sources_and_defaults(capsys, monkeypatch):
-    monkeypatch.setenv("COLUMNS", "200")
+    monkeypatch.setattr(algos.console, "width", 250)  # wide enough for the rows not to wrap
     assert main(["algos"]) == 0
     out = capsys.readouterr().out
     for name in ("a2c (default)", "ppo", "sac", "td3", "heuristic", "motionless"):
@@ -21,7 +21,7 @@ def test_algos_lists_the_registry_with_sources_and_defaults(capsys, monkeypatch)
     assert "stable-baselines3 SAC" in out and "buffer_size 1000000" in out and "learning_rate 0.0007" in out
     assert main(["algos", "td3"]) == 0
     out = capsys.readouterr().out
-    assert "[td3]" in out and "policy_delay" in out and "action_noise_sigma" in out
+    assert "[td3]" in out and "policy_delay" in out and "action_noise_sigma" in out  # keys never wrap
     assert main(["algos", "nope"]) == 2
     assert re.search(r"unknown learner algorithm 'nope': available are a2c, heuristic, motionless, ppo, sac, .*td3", _one_error_line(capsys))
 
@@ -34,7 +34,7 @@ def test_a_plugins_named_entry_is_listed_with_its_plugin(capsys, monkeypatch):
 
     plugin = Plugin()
     plugin_manager().register(plugin, name="cli-test-plugin")
-    monkeypatch.setenv("COLUMNS", "200")
+    monkeypatch.setattr(algos.console, "width", 250)  # wide enough for the rows not to wrap
     try:
         assert main(["algos"]) == 0
         out = capsys.readouterr().out

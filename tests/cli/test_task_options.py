@@ -74,7 +74,8 @@ def test_reproduce_and_robustness_pass_task_options(tmp_path: Path, capsys):
     )
     with pytest.raises(ConbotsError, match="placement='nowhere'"):
         run_sweep(tmp_path / "grid", bad, SerialExecutor())
-    assert RobustnessConfig().to_data() == {k: v for k, v in RobustnessConfig().model_dump(mode="json").items() if k != "task_options"}
+    grid_data = RobustnessConfig().to_data()  # no task_options when there are none; the a2c table as before algo existed
+    assert "task_options" not in grid_data and "algo" not in grid_data and grid_data["a2c"] == RobustnessConfig().params.model_dump(mode="json")
     args = ["robustness", "--out", str(tmp_path / "cli"), "--levels", "4", "--noise-types", "uniform", "--learners", "1",
             "--report-units", "1", "--steps-per-unit", "20", "--tasks", "wesl", "--episodes", "wesl=2",
             "--executor", "serial", "--task-option", "wesl.placement=nowhere"]

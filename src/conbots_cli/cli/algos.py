@@ -51,7 +51,8 @@ def defaults_of(model: type[BaseModel]) -> dict[str, Any]:
 def algorithms_table() -> Table:
     """One row per available algorithm: name, source, default hyper-parameters."""
     table = Table(box=box.SIMPLE_HEAD, title="Learner algorithms (--algo NAME; defaults of the [NAME] table)")
-    for column in ("name", "source", "default hyper-parameters"):
+    table.add_column("name", no_wrap=True)
+    for column in ("source", "default hyper-parameters"):
         table.add_column(column, overflow="fold")
     for name, (algorithm, plugin) in algorithm_plugins().items():
         label = f"{escape(name)} [dim](default)[/]" if name == DEFAULT_ALGORITHM else escape(name)
@@ -65,7 +66,8 @@ def algorithm_table(name: str) -> Table:
     algorithm = get_algorithm(name)
     model = algorithm.hyperparameters
     table = Table(box=box.SIMPLE_HEAD, title=escape(f"[{algorithm.name}] — {algorithm.source}"))
-    for column in ("key", "default", "type", "description"):
+    table.add_column("key", no_wrap=True)
+    for column in ("default", "type", "description"):
         table.add_column(column, overflow="fold")
     defaults = defaults_of(model)
     for key, info in model.model_fields.items():
