@@ -31,3 +31,25 @@ def test_algo_and_its_table_reach_every_cell():
         build_config(RobustnessConfig, None, algo="sac", **{"sac.tau": 2})
     with pytest.raises(ConbotsError, match="available are a2c"):
         build_config(RobustnessConfig, None, algo="dqn")
+
+
+def test_a_grid_of_reference_learners_runs_end_to_end(tmp_path):
+    """``algo = "motionless"``: every cell trains (counts steps) and is scored, the manifest names
+    the algorithm and its table, and a motionless learner scores the same at every unit."""
+    import json
+
+    from conbots_cli.experiments.robustness import run_sweep
+    from conbots_cli.runtime.executors import SerialExecutor
+
+    grid = RobustnessConfig.model_validate(
+        {"algo": "motionless", "levels": [4], "noise_types": ["normal"], "learners": 1, "report_units": [1, 2],
+         "steps_per_unit": 40, "tasks": ["fc"], "episodes": {"fc": 3}}
+    )
+    summary = run_sweep(tmp_path / "grid", grid, SerialExecutor())
+    assert summary.cells_total == 2 and summary.cells_run == 2
+    manifest = json.loads((tmp_path / "grid" / "manifest.json").read_text())
+    assert manifest["config"]["algo"] == "motionless" and manifest["config"]["motionless"] == {}
+    cells = {path.stem: json.loads(path.read_text()) for path in (tmp_path / "grid" / "cells").glob("*.json")}
+    alone = next(data for key, data in cells.items() if "alone" in key)
+    scores = alone["scores"]["fc"]
+    assert scores["1"]["similarity"] == scores["2"]["similarity"]
