@@ -4,6 +4,12 @@ from __future__ import annotations
 
 import json
 import re
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
 
 from conbots_cli.cli import algos, main
 from conbots_cli.runtime.plugins import hookimpl, plugin_manager
@@ -63,3 +69,33 @@ def test_robustness_and_reproduce_refuse_an_unknown_algo(tmp_path, capsys):
     assert "unknown learner algorithm 'nope'" in _one_error_line(capsys)
     assert main(["reproduce", "--out", str(tmp_path / "p"), "--algo", "nope"]) == 2
     assert "learners.algo: unknown learner algorithm 'nope'" in _one_error_line(capsys)
+
+
+@pytest.mark.slow
+def test_train_learner_sac_resumes_exactly_after_sigkill(tmp_path, capsys):
+    """``conbots train-learner --algo sac`` killed (SIGKILL) after its first unit's snapshot, then
+    rerun: the same snapshots, byte for byte, as an uninterrupted run."""
+    config = tmp_path / "sac.toml"
+    config.write_text('algo = "sac"\n[sac]\nlearning_starts = 20\nbatch_size = 8\nbuffer_size = 300\nnet_arch = [16, 16]\n')
+    args = ["--config", str(config), "--learners", "1", "--units", "3", "--steps-per-unit", "150", "--conditions", "alone"]
+    reference, run = tmp_path / "reference", tmp_path / "run"
+    assert main(["train-learner", "--out", str(reference), *args]) == 0
+    code = f"from conbots_cli.cli import main; raise SystemExit(main({['train-learner', '--out', str(run), *args]!r}))"
+    process = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    first = run / "learners" / "learner-00" / "alone" / "unit-01.json"
+    deadline = time.monotonic() + 120
+    while not first.exists() and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.02)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert first.exists()
+    left = not (run / "learners" / "learner-00" / "alone" / "unit-03.json").exists()
+    capsys.readouterr()
+    assert main(["train-learner", "--out", str(run), *args]) == 0
+    assert ("already there" in capsys.readouterr().out) and left
+    digests = {}
+    for folder in (reference, run):
+        digests[folder.name] = {
+            path.name: json.loads(path.read_text())["weights"]["sha256"] for path in sorted(folder.rglob("unit-*.json"))
+        }
+    assert digests["run"] == digests["reference"] and len(digests["run"]) == 4
