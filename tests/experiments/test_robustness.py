@@ -204,7 +204,8 @@ def test_a_cell_is_learner_i_of_train_learner_then_evaluate(tmp_path: Path) -> N
     assert learner_config.seed == setting_seed(config.seed, "normal", 6.0) == data["seeds"]["setting"]
     run = tmp_path / "run"
     train_run(run, learner_config)
-    evaluate_run(run, ["fc"], episodes=3, noise="normal", noise_level=6.0, seed=config.eval_seed)
+    evaluate_run(run, ["fc"], episodes=3, noise="normal", noise_level=6.0, seed=config.eval_seed,
+                 coupling=config.eval_coupling)  # evaluate does guided and retention by default
     scores = pq.read_table(run / "scores.parquet").to_pylist()
     for unit in (1, 2):
         rows = sorted((r for r in scores if r["learner"] == 1 and r["unit"] == unit), key=lambda r: r["episode"])

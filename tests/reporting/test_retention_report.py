@@ -99,7 +99,7 @@ def test_did_they_learn_lines_follow_the_data(both):
 def test_figures_have_unit_zero_and_reference_lines(both):
     _, result = both
     names = sorted(p.name for p in result.figures)
-    assert "learning-curves-fc-retention.png" in names and "learning-curves-fc-guided.png" in names
+    assert "learning-curves-fc.png" in names and "learning-curves-fc-guided.png" in names  # retention: the plain name
     fig = figures.learning_curves_figure(
         {"LH": {"alone": np.ones((3, 4)) * 0.2, "connected": np.ones((3, 4)) * 0.3}}, "fc",
         distances={"LH": {"alone": np.ones((3, 4)), "connected": np.ones((3, 4))}}, units=[0, 1, 2, 3],
