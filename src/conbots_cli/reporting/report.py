@@ -4,8 +4,14 @@ Markdown and HTML.
 Input: a learner run folder written by ``conbots train-learner`` and ``conbots evaluate``
 (:mod:`conbots_cli.runtime.runs`): ``RUN/manifest.json``, the tidy table ``RUN/scores.parquet`` (or
 ``scores.csv``; columns :data:`conbots_cli.evaluation.scores.SCORE_COLUMNS`),
-``RUN/paths/<task>-<coupling>.npz`` (the learners' paths) and
-``RUN/evaluations/<task>-<coupling>/settings.json``.
+``RUN/paths/<task>-<coupling>.npz`` (the learners' paths), ``RUN/references.csv`` (the reference
+lines, when evaluated since they exist) and ``RUN/evaluations/<task>-<coupling>/settings.json``.
+
+Order: the hypotheses in words, then "Retention test (learner alone)" (the ``none`` evaluation, or
+``none-hidden`` with ``retention="teacher-hidden"``; a note when the run has none) and
+"Performance under guidance (as trained)" (the ``teacher`` evaluation), built by
+:mod:`.sections.evaluation`; then the paper's numbers, robustness and provenance. A last pass
+(:mod:`.no_nan`) writes any non-finite number as ``n/a``.
 
 How it is put together: :mod:`.run_scores` reads the run; :mod:`.task_analysis` builds the
 per-learner matrices and runs the hypothesis registry (:mod:`conbots_cli.analysis.hypotheses`) per
@@ -18,9 +24,10 @@ Outputs (default ``RUN/report/``)
 ``report.md`` (figures linked from ``figures/``), ``report.html`` (self-contained: styles inline,
 figures embedded as base64 PNG), ``report.json`` (every number of the report: the hypotheses
 reports, the per-learner matrices, the paper's numbers) and ``figures/*.png``:
-``learning-curves-<task>.png`` (the paper's Figure 2, one panel per modality present) and
-``<task>.png`` for a task whose plugin draws its own figure through the ``conbots_task_figure``
-hook (WESL: the paper's Figure 3, learning curve and letters).
+``learning-curves-<task>.png`` (the paper's Figure 2, one panel per modality present, unit 0 and
+the reference lines included) and ``<task>.png`` for a task whose plugin draws its own figure
+through the ``conbots_task_figure`` hook (WESL: the paper's Figure 3, learning curve and letters),
+for the first section; the guided section's after a retention one end in ``-guided``.
 
 Robustness: :func:`conbots_cli.reporting.sections.robustness.robustness_section` renders an
 optional section when a robustness results table is present (``RUN/robustness/scores.parquet`` or
@@ -40,23 +47,26 @@ from conbots_cli.analysis import paper_numbers
 from conbots_cli.analysis.hypotheses import HypothesisRegistry, get_hypotheses, stats_options
 from conbots_cli.analysis.ttest import OUTLIER_RULES, ttest_name
 from conbots_cli.errors import ConbotsError
-from conbots_cli.evaluation.references import REFERENCE_LABELS
 from conbots_cli.reporting.document import Block, Bullets, Code, Heading, Image, Para, Table
 from conbots_cli.reporting.learning import SLOPE_NAME as LEARNING_SLOPE
 from conbots_cli.reporting.learning import TEST_NAME as LEARNING_TEST
 from conbots_cli.reporting.no_nan import without_nan
 from conbots_cli.reporting.render import render_html, render_markdown
 from conbots_cli.reporting.run_scores import REQUIRED_COLUMNS, RunScores, learner_matrix, load_run, read_scores
-from conbots_cli.reporting.sections.hypotheses import ALPHA, analysis_blocks, summary_table
+from conbots_cli.reporting.sections.evaluation import (
+    NO_RETENTION,
+    SECTION_TITLES,
+    VIEW_WORDS,
+    evaluation_section,
+    hypotheses_in_words,
+)
+from conbots_cli.reporting.sections.hypotheses import ALPHA
 from conbots_cli.reporting.sections.paper import paper_section
 from conbots_cli.reporting.sections.provenance import QUALITY_CARD, provenance_section, teacher_text
 from conbots_cli.reporting.sections.robustness import ROBUSTNESS_DIR, find_robustness, robustness_section
 from conbots_cli.reporting.task_analysis import CONDITION_NAMES, TaskAnalysis, analyse_task
-from conbots_cli.reporting.task_figure import figure_input
 from conbots_cli.runtime.io import write_json_atomic, write_text_atomic
 from conbots_cli.runtime.jsonsafe import json_ready
-from conbots_cli.runtime.plugins import plugin_manager
-from conbots_cli.runtime.text import format_number as num
 from conbots_cli.tasks import get_registry, get_task
 
 REPORT_DIR = "report"
@@ -64,36 +74,6 @@ FIGURES_DIR = "figures"
 
 RETENTION_KEYS: dict[str, str] = {"teacher-visible": "none", "teacher-hidden": "none-hidden"}
 """``--retention`` → the retention evaluation's key in the score table's coupling column."""
-
-SECTION_TITLES = {"retention": "Retention test (learner alone)", "guided": "Performance under guidance (as trained)"}
-SECTION_WORDS = {"retention": "retention test, learner alone", "guided": "performance under guidance"}
-SECTION_INTRO = {
-    "retention": (
-        "Learning is judged here. Every snapshot plays the evaluation episodes **alone**: no spring for "
-        "either condition (coupling `none`), the same episodes and noise draws as under guidance; {view}. "
-        "The untrained unit 0 and the reference lines (motionless path, heuristic follower, the teacher's "
-        "own path) are on the same episodes. H1–H4 below compare the two conditions on these scores."
-    ),
-    "guided": (
-        "The same snapshots evaluated **as trained** (coupling `teacher`): connected learners with the "
-        "spring attached, alone learners without it (their numbers equal the retention test's). This is "
-        "*performance under guidance*, not learning: the spring moves a connected learner whatever it learned."
-    ),
-}
-VIEW_WORDS = {
-    "none": "the teacher still moves and stays in the learner's observation, as in training",
-    "none-hidden": ("the teacher is hidden from the learner: its slots of the observation hold the learner's own "
-                    "position (`--retention teacher-hidden`)"),
-}
-NO_RETENTION = ("no retention test was run for this run (its scores hold only the guided evaluation): run "
-                "`conbots evaluate RUN` (guided and retention by default) and report again")
-STYLE_WORDS = {"motionless": "dotted grey", "heuristic": "dashed blue", "teacher": "dash-dotted orange"}
-HYPOTHESIS_WORDS = {
-    "H1": "at each game unit, learners trained connected to the teacher score higher than learners trained alone",
-    "H2": "over all game units, connected learners accumulate more skill (a larger area under their learning curve)",
-    "H3": "connected learners reach the skill threshold θ in fewer game units",
-    "H4": "after the convergence unit, connected learners' scores vary less between learners",
-}
 
 Progress = Callable[[str], None]
 
@@ -232,161 +212,6 @@ def _introduction(scores: RunScores, title: str, options: Mapping[str, Any], run
     return blocks
 
 
-def _learning_curves(task: str, analyses: Sequence[TaskAnalysis], fig_dir: Path, say: Progress,
-                     section: str, suffix: str = "") -> Image | None:
-    # matplotlib is imported only when a figure is drawn: ``conbots`` starts faster without it
-    from conbots_cli.reporting import figures
-
-    curves = {a.modality: a.curve_similarity for a in analyses if a.curve_similarity}
-    if not curves or not all(m.shape[0] for c in curves.values() for m in c.values()):
-        return None
-    say(f"figure: learning curves {task} ({section})")
-    distances = {a.modality: a.curve_distance for a in analyses if a.curve_distance}
-    first = analyses[0]
-    heading = SECTION_TITLES[section]
-    path = figures.save_figure(
-        figures.learning_curves_figure(curves, task, distances=distances, units=first.curve_units,
-                                       references=first.references, heading=heading),
-        fig_dir / f"learning-curves-{task}{suffix}.png",
-    )
-    zero = "unit 0 is the untrained network; " if first.curve_units[:1] == [0] else "the run saved no unit 0; "
-    lines = ("horizontal lines: " + ", ".join(f"{REFERENCE_LABELS[n]} ({STYLE_WORDS[n]})" for n in first.references)
-             if first.references else "no reference lines stored (rerun conbots evaluate RUN)")
-    return Image(path, f"{heading} on {task.upper()}: box plots across learners "
-                       "of the per-learner mean similarity per game unit (top) and of the mean raw Fréchet "
-                       f"distance in board units (bottom; lower is better), connected (green) vs not connected "
-                       f"(pink); {zero}{lines}.")
-
-
-def _reference_table(task: str, analyses: Sequence[TaskAnalysis]) -> Block:
-    """The reference lines of one task and evaluation (one row each), or a note that there are none."""
-    refs = analyses[0].references if analyses else {}
-    if not refs:
-        return Para("note: no reference lines are stored for this evaluation (it was run before they existed): "
-                    "rerun `conbots evaluate RUN` to add them (finished snapshot evaluations are kept).")
-    rows = tuple((REFERENCE_LABELS[name], num(sim), num(dist, ".2f")) for name, (sim, dist) in refs.items())
-    return Table(("reference", "mean similarity", "mean d_F (board units)"), rows,
-                 f"Reference lines on {task.upper()}: the same evaluation episodes and noise, scored by the task's "
-                 "rule, without the spring (docs/learners.md, 'Evaluation: guided and retention').")
-
-
-def _curve_table(a: TaskAnalysis) -> Table:
-    """Median per-learner similarity and d_F per curve unit (unit 0 first) with the references."""
-    rows = []
-    for j, unit in enumerate(a.curve_units):
-        cells = [("0 (untrained)" if unit == 0 else str(unit))]
-        for condition in ("alone", "connected"):
-            m = a.curve_similarity.get(condition)
-            d = a.curve_distance.get(condition)
-            cells.append(num(float(np.median(m[:, j])), ".3f") if m is not None and m.shape[0] else "no learner")
-            cells.append(num(float(np.median(d[:, j])), ".2f") if d is not None and d.shape[0] else "no learner")
-        rows.append(tuple(cells))
-    for name, (sim, dist) in a.references.items():
-        rows.append((REFERENCE_LABELS[name], num(sim), num(dist, ".2f"), num(sim), num(dist, ".2f")))
-    return Table(("game unit", "median sim. not conn.", "median d_F not conn.", "median sim. conn.",
-                  "median d_F conn."), tuple(rows),
-                 f"Learning curve on {a.task.upper()} ({a.modality}, {SECTION_WORDS[_section_of(a)]}): median over "
-                 "learners with every unit of the per-learner mean similarity (0–1) and raw Fréchet distance "
-                 "(board units)" + ("; the last rows are the reference lines (one value each)." if a.references
-                                    else "; no reference lines stored for this evaluation."))
-
-
-def _section_of(a: TaskAnalysis) -> str:
-    return "guided" if a.coupling == "teacher" else "retention"
-
-
-def _verdict_lines(analyses: Sequence[TaskAnalysis]) -> Block:
-    """The one-line "did they learn?" verdicts per (task, modality, condition), with the slope line."""
-    items = []
-    for a in analyses:
-        for condition in ("alone", "connected"):
-            verdict = a.learning.get(condition)
-            if verdict is None:
-                continue
-            label = f"{a.task.upper()} ({a.modality}), {CONDITION_NAMES[condition]}"
-            items.append(verdict.line(label))
-            items.append(verdict.slope_line(label))
-    if not items:
-        return Para("Did they learn? No condition has learners to test.")
-    return Bullets(tuple(items))
-
-
-def _draws_figure(task: str) -> bool:
-    """Whether the task's plugin (in the shared plugin manager) implements ``conbots_task_figure``."""
-    plugin = plugin_manager().get_plugin(get_task(task).plugin)
-    return plugin is not None and hasattr(plugin, "conbots_task_figure")
-
-
-def _task_figure(scores: RunScores, a: TaskAnalysis, letters: Sequence[str] | None, fig_dir: Path,
-                 say: Progress, section: str = "guided", suffix: str = "") -> Block | None:
-    """The task's own figure (``conbots_task_figure``) of its first analysis, if its plugin draws
-    one; its caption is the figure's label. A note when a drawing task lacks its input."""
-    from conbots_cli.reporting import figures  # matplotlib: see _learning_curves
-
-    data = figure_input(scores, a, letters)
-    if isinstance(data, str):  # no stored paths or a condition without learners
-        return Para(f"note: {data}") if _draws_figure(a.task) else None
-    fig = get_task(a.task).figure(data)
-    if fig is None:
-        return None
-    say(f"figure: {a.task} ({section})")
-    caption = fig.get_label() or f"{a.task.upper()}: the figure of the {a.task} plugin."
-    if suffix:
-        caption = f"{caption} ({SECTION_WORDS[section]})"
-    return Image(figures.save_figure(fig, fig_dir / f"{a.task}{suffix}.png"), caption)
-
-
-def _task_section(scores: RunScores, task: str, analyses: Sequence[TaskAnalysis], registry: HypothesisRegistry,
-                  letters: Sequence[str] | None, fig_dir: Path, say: Progress, section: str,
-                  suffix: str = "") -> list[Block]:
-    """One task in one section: its learning curves (unit 0 and the reference lines), the curve and
-    reference tables, each modality's hypotheses, and the task's own figure (file names end in
-    ``suffix``)."""
-    blocks: list[Block] = [Heading(3, f"{task.upper()} ({SECTION_WORDS[section]})")]
-    image = _learning_curves(task, analyses, fig_dir, say, section, suffix)
-    if image is not None:
-        blocks.append(image)
-    blocks.append(_reference_table(task, analyses))
-    for a in analyses:
-        if len(analyses) > 1:
-            blocks.append(Heading(4, f"{task.upper()}, modality {a.modality}"))
-        blocks.append(_curve_table(a))
-        blocks += analysis_blocks(a, registry, fig_dir=fig_dir)
-    figure = _task_figure(scores, analyses[0], letters, fig_dir, say, section, suffix)
-    if figure is not None:
-        blocks.append(figure)
-    return blocks
-
-
-def _section(scores: RunScores, tasks: Sequence[str], analyses: Sequence[TaskAnalysis], registry: HypothesisRegistry,
-             letters: Sequence[str] | None, fig_dir: Path, say: Progress, section: str, view: str,
-             suffix: str = "") -> list[Block]:
-    """The retention or the guided section: what it measures, the verdicts, then each task. The
-    first section's figures are ``learning-curves-<task>.png`` and ``<task>.png``; the guided
-    section's after a retention one end in ``-guided``."""
-    blocks: list[Block] = [Heading(2, SECTION_TITLES[section]), Para(SECTION_INTRO[section].format(view=view))]
-    if section == "retention":
-        blocks += [Para(f"**Did they learn?** Per condition: {LEARNING_TEST}; second line: {LEARNING_SLOPE}. "
-                        f"α = {ALPHA}; the numbers are as they came out."), _verdict_lines(analyses)]
-    blocks += [summary_table(list(analyses), registry)]
-    for task in tasks:
-        mine = [a for a in analyses if a.task == task]
-        if mine:
-            blocks += _task_section(scores, task, mine, registry, letters, fig_dir, say, section, suffix)
-    return blocks
-
-
-def _hypotheses_in_words(registry: HypothesisRegistry) -> Block:
-    """H1–H4 (and any registered hypothesis) stated in words."""
-    items = []
-    for hyp in registry:
-        words = HYPOTHESIS_WORDS.get(hyp.name, "")
-        convention = getattr(hyp, "convention", "")
-        text = "; ".join(part for part in (words, f"measured as: {convention}" if convention else "") if part)
-        items.append(f"**{hyp.name}**: {text}" if text else f"**{hyp.name}**")
-    return Bullets(tuple(items))
-
-
 def _robustness(scores: RunScores, robustness: str | Path | None, equal_var: bool,
                 say: Progress) -> tuple[list[Block], dict[str, Any] | None]:
     section = robustness_section(find_robustness(scores.root, robustness), equal_var=equal_var)
@@ -466,13 +291,13 @@ def build_report(
 
     title = title or f"conbots report: {scores.root.name}"
     blocks = _introduction(scores, title, options, run_modality, notes)
-    blocks += [Heading(2, "Hypotheses"), _hypotheses_in_words(registry)]
+    blocks += [Heading(2, "Hypotheses"), hypotheses_in_words(registry)]
     if retention_key is not None:
-        blocks += _section(scores, tasks, retained, registry, letters, fig_dir, say, "retention", VIEW_WORDS[retention_key])
+        blocks += evaluation_section(scores, tasks, retained, registry, letters, fig_dir, say, "retention", VIEW_WORDS[retention_key])
     else:
         blocks += [Heading(2, SECTION_TITLES["retention"]), Para(f"**Not run.** Note: {NO_RETENTION}.")]
     if guided_key is not None:
-        blocks += _section(scores, tasks, guided, registry, letters, fig_dir, say, "guided", "",
+        blocks += evaluation_section(scores, tasks, guided, registry, letters, fig_dir, say, "guided", "",
                            "-guided" if retention_key is not None else "")
     blocks += paper_section(guided or retained, run_modality)
     robust_blocks, robust_data = _robustness(scores, robustness, equal_var, say)
