@@ -15,6 +15,7 @@ from pydantic import ValidationError
 
 from conbots_cli.board import physics
 from conbots_cli.board.config import NoiseConfig
+from conbots_cli.cli import main
 from conbots_cli.errors import ConbotsError
 from conbots_cli.evaluation.episodes import EvaluationSettings, evaluation_keys, evaluation_set
 from conbots_cli.evaluation.references import compute_references, read_references
@@ -102,6 +103,14 @@ def test_reference_lines_are_stored_and_deterministic(run):
     # the heuristic follower and the oracle teacher track the target far better than standing still
     assert stored["heuristic"][1].mean() < stored["motionless"][1].mean()
     assert stored["teacher"][1].mean() < stored["motionless"][1].mean()
+
+
+def test_evaluate_prints_the_reference_lines(run, capsys):
+    assert main(["evaluate", str(run), "--task", "fc", "--episodes", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "retention test (coupling none, learner alone): mean similarity" in out
+    assert "fc, guided (coupling teacher, as trained): reference lines motionless 0." in out
+    assert "heuristic 0." in out and "teacher 0." in out
 
 
 def test_compute_references_is_seeded():

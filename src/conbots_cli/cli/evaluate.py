@@ -51,6 +51,21 @@ def means_tables(summary: EvaluateSummary) -> list[Table]:
     return tables
 
 
+def reference_lines(run: Path) -> list[str]:
+    """One line per (task, evaluation) with its reference lines' mean similarity (and mean Fréchet
+    distance) from ``RUN/references.csv``; none when the file is absent."""
+    # pyarrow (through reporting.run_scores) is imported here: it is slow to import at start-up
+    from conbots_cli.reporting.run_scores import REFERENCES_CSV, read_reference_means
+
+    means = read_reference_means(run / REFERENCES_CSV)
+    lines = []
+    for task, key in sorted({(t, k) for t, k, _ in means}):
+        values = ", ".join(f"{name} {means[task, key, name][0]:.3f} ({means[task, key, name][1]:.1f})"
+                           for name in ("motionless", "heuristic", "teacher") if (task, key, name) in means)
+        lines.append(f"{task}, {EVALUATION_LABELS.get(key, key)}: reference lines {values}")
+    return lines
+
+
 def register(app: typer.Typer) -> None:
     """Add ``evaluate`` to ``app``."""
 
@@ -113,6 +128,8 @@ def register(app: typer.Typer) -> None:
             progress.stop()
         for table in means_tables(summary):
             console.print(table)
+        for line in reference_lines(summary.run_dir):
+            console.print(line)
         if summary.missing_snapshots:
             console.print(
                 f"[yellow]note:[/] {summary.missing_snapshots} snapshots are missing (training unfinished?): "
