@@ -17,6 +17,7 @@ from conbots_cli.board import physics
 from conbots_cli.board.config import NoiseConfig
 from conbots_cli.cli import main
 from conbots_cli.errors import ConbotsError
+from conbots_cli.evaluation import run_evaluation
 from conbots_cli.evaluation.episodes import EvaluationSettings, evaluation_keys, evaluation_set
 from conbots_cli.evaluation.references import compute_references, read_references
 from conbots_cli.evaluation.rollout import rollout_pair
@@ -66,6 +67,23 @@ def test_both_by_default_alone_shared_connected_differs(run):
     retention = np.load(layout.part_path("fc", "none", 0, "alone", 1))
     np.testing.assert_array_equal(guided["points"], retention["points"])
     assert str(guided["settings_digest"]) != str(retention["settings_digest"])  # each part is current for its own
+
+
+def test_alone_retention_reuses_an_earlier_guided_part(run, monkeypatch):
+    evaluate_run(run, ["fc"], episodes=2, coupling="teacher")
+    rolled: list[tuple[str, str]] = []
+    original = run_evaluation._rollout_units
+
+    def spy(config, layout, job, settings, *rest):
+        rolled.append((job.condition, settings.key))
+        return original(config, layout, job, settings, *rest)
+
+    monkeypatch.setattr(run_evaluation, "_rollout_units", spy)
+    summary = evaluate_run(run, ["fc"], episodes=2, coupling="none")
+    assert summary.evaluated == 8
+    assert rolled and all(condition == "connected" for condition, _ in rolled)  # alone: read back, not rolled out
+    scores = _scores(run)
+    assert all(scores[("teacher", *k[1:])] == v for k, v in scores.items() if k[0] == "none" and k[2] == "alone")
 
 
 def test_teacher_paths_are_stored_beside_the_learners(run):

@@ -46,7 +46,7 @@ from conbots_cli.evaluation.episodes import (
     load_episodes,
     save_episodes,
 )
-from conbots_cli.evaluation.parts import part_is_current, write_part
+from conbots_cli.evaluation.parts import part_is_current, read_part, write_part
 from conbots_cli.evaluation.references import ensure_references
 from conbots_cli.evaluation.rollout import score_rollouts
 from conbots_cli.evaluation.scores import SETTINGS_FILE, assemble_scores
@@ -84,7 +84,8 @@ def evaluate_chain(job: EvalJob, report: runs.Report, should_stop: runs.ShouldSt
 
     Evaluations whose rollouts are the same computation share them: an alone learner has no spring
     in either coupling, so its guided and retention (teacher visible) parts are one rollout, written
-    twice (:func:`rollout_key`).
+    twice (:func:`rollout_key`), also when the other coupling was evaluated by an earlier call
+    (:func:`stored_twin`).
     """
     config = LearnerRunConfig.model_validate(job.config)
     layout = runs.RunLayout(Path(job.run_dir))
@@ -100,6 +101,11 @@ def evaluate_chain(job: EvalJob, report: runs.Report, should_stop: runs.ShouldSt
             settings = EvaluationSettings.model_validate(data)
             connected = settings.coupling == "teacher" and job.condition == "connected"
             results = shared.setdefault(rollout_key(settings, connected), {})
+            for unit in units:
+                if unit not in results:
+                    twin = stored_twin(layout, job, settings, connected, unit)
+                    if twin is not None:
+                        results[unit] = twin
             todo = [unit for unit in units if unit not in results]
             for unit in todo:
                 if unit not in loaded:
@@ -116,6 +122,29 @@ def evaluate_chain(job: EvalJob, report: runs.Report, should_stop: runs.ShouldSt
             report(runs.Event("eval_done", job.learner, job.condition, -1, float(len(units)), settings.task))
             done.append((settings.task, settings.key, len(units)))
     return done
+
+
+def stored_twin(
+    layout: runs.RunLayout, job: EvalJob, settings: EvaluationSettings, connected: bool, unit: int
+) -> dict[str, np.ndarray] | None:
+    """The arrays of a current part of the *other* coupling that is the same computation (an alone
+    learner, teacher visible, evaluated earlier with the other ``--coupling``), without its
+    ``settings_digest``; ``None`` when there is none."""
+    if settings.teacher_view != "visible":
+        return None
+    twin = settings.model_copy(update={"coupling": "none" if settings.coupling == "teacher" else "teacher"})
+    if (twin.coupling == "teacher" and job.condition == "connected") != connected:
+        return None
+    data = read_part(layout.part_path(twin.task, twin.key, job.learner, job.condition, unit))
+    try:
+        sha = snapshots.read_card(layout.snapshot_stem(job.learner, job.condition, unit))["weights"]["sha256"]
+    except ConbotsError:
+        return None
+    if (data is None or "teacher_points" not in data or str(data.get("snapshot_sha", "")) != sha
+            or str(data.get("settings_digest", "")) != twin.digest()):
+        return None
+    data.pop("settings_digest")
+    return data
 
 
 def rollout_key(settings: EvaluationSettings, connected: bool) -> tuple[Any, ...]:
