@@ -6,8 +6,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
-from conbots_cli.analysis.hypotheses import HypothesisOptions, run_hypotheses
+from conbots_cli.analysis.hypotheses import HypothesisOptions, run_hypotheses, stats_options
+from conbots_cli.cli.report import paired_choice
+from conbots_cli.errors import ConbotsError
 from conbots_cli.reporting.document import Image, Table
 from conbots_cli.reporting.render import render_markdown
 from conbots_cli.reporting.sections import hypotheses as section
@@ -59,3 +62,15 @@ def test_paper_primary_uses_the_paper_compatible_verdicts():
     row = section.summary_table([a]).rows[0]
     assert row[2].endswith("units supported (unadjusted)")
     assert "paper-compatible (Student's t-test, H3 'never' = U" in section.summary_table([a]).caption
+
+
+def test_pairing_comes_from_the_runs_paired_seeds_unless_chosen():
+    assert stats_options({"config": {"paired_seeds": True}})["paired"] is True
+    assert stats_options({"config": {"paired_seeds": False}})["paired"] is False
+    assert stats_options({})["paired"] is False  # the manifest does not say: independent groups
+    assert stats_options({"config": {"paired_seeds": True}}, paired=False)["paired"] is False
+    assert paired_choice("auto") is None and paired_choice("YES") is True
+    with pytest.raises(ConbotsError, match="--paired"):
+        paired_choice("maybe")
+    with pytest.raises(ConbotsError, match="primary"):
+        stats_options({}, primary="best")

@@ -34,6 +34,17 @@ def parse_task_values(pairs: Sequence[str], flag: str, cast: Callable[[str], Val
     return values
 
 
+PAIRED_CHOICES: dict[str, bool | None] = {"auto": None, "yes": True, "no": False}
+
+
+def paired_choice(text: str) -> bool | None:
+    """``--paired``: ``auto`` (``None``: the run's ``paired_seeds``), ``yes`` or ``no``."""
+    try:
+        return PAIRED_CHOICES[text.strip().lower()]
+    except KeyError:
+        raise ConbotsError(f"--paired {text!r}: expected one of {', '.join(PAIRED_CHOICES)}") from None
+
+
 def register(app: typer.Typer) -> None:
     """Add ``report`` to ``app``."""
 
@@ -57,6 +68,11 @@ def register(app: typer.Typer) -> None:
         convergence_unit: list[str] = typer.Option(
             [], "--convergence-unit", help="TASK=UNIT: H4 convergence unit instead of the task's own (repeatable)."
         ),
+        primary: str = typer.Option(
+            "valid", "--primary", help="Which tests give the verdicts: valid (default; docs/statistics.md) or paper (the paper's t-tests)."
+        ),
+        paired: str = typer.Option("auto", "--paired", help="Paired tests on learner id: auto (the run's paired_seeds), yes or no."),
+        never: str = typer.Option("U+1", "--never", help="Paper-compatible H3 code of 'never crossed': U+1 (default) or U (the paper's)."),
     ) -> None:
         """Test H1-H4 per task and write report.md, a self-contained report.html, report.json and PNG figures."""
         from conbots_cli.reporting.report import build_report  # pyarrow and scipy: lazily, for start-up speed
@@ -68,6 +84,7 @@ def register(app: typer.Typer) -> None:
                 progress=lambda text: status.update(f"report: {text}"),
                 thresholds=parse_task_values(threshold, "--threshold", float),
                 convergence_units=parse_task_values(convergence_unit, "--convergence-unit", int),
+                primary=primary, paired=paired_choice(paired), h3_never=never,
             )
         for analysis in result.analyses:
             section = "performance under guidance" if analysis.coupling == "teacher" else "retention test"

@@ -83,6 +83,8 @@ def _cell(a: TaskAnalysis, name: str, per_unit: bool) -> str:
     tests = h.results[name].tests()
     if per_unit:
         return f"{sum(verdict(r) == 'supported' for r in tests)} / {len(tests)} units supported (unadjusted)"
+    if verdict(tests[0]) == "not testable":
+        return "not testable" + (f" ({tests[0].notes[0]})" if tests[0].notes else "")
     return f"{verdict(tests[0])} (p {_p(tests[0].p_value)})"
 
 
@@ -91,16 +93,18 @@ def summary_table(analyses: list[TaskAnalysis], registry: HypothesisRegistry | N
     by the run's primary tests."""
     hypotheses = list(registry or get_hypotheses())
     rows = []
-    primary = "—"
+    primary, h1 = "—", "H1 Holm-adjusted over the units"
     for a in analyses:
         if a.hypotheses is None:
             rows.append((a.task.upper(), a.modality, "not testable", *["—"] * (len(hypotheses) - 1)))
             continue
         primary = a.hypotheses.options.primary_text
+        if a.hypotheses.options.primary == "paper":
+            h1 = "H1 unadjusted, as in the paper"
         rows.append((a.task.upper(), a.modality, *(_cell(a, hyp.name, hyp.per_unit) for hyp in hypotheses)))
     return Table(("task", "modality", *(hyp.name for hyp in hypotheses)), tuple(rows),
                  f"Verdicts at α = {ALPHA} by the primary tests, {primary}: 'supported' = connected better and "
-                 "p < α (two-sided; H1 Holm-adjusted over the units).")
+                 f"p < α (two-sided; {h1}).")
 
 
 def _unit_tests(a: TaskAnalysis, name: str) -> dict[int, TestResult]:
