@@ -84,8 +84,9 @@ def _constant(x: NDArray[np.float64]) -> bool:
 
 
 def _better(estimate: float, higher_is_better: bool) -> bool | None:
+    """Whether ``estimate`` points the "connected is better" way; ``None`` for 0 or non-finite."""
     if not math.isfinite(estimate) or estimate == 0.0:
-        return None if not math.isfinite(estimate) else False
+        return None
     return (estimate > 0) == higher_is_better
 
 
@@ -201,7 +202,7 @@ def survival_lines(fc: ArrayLike, fa: ArrayLike, n_units: int, *, sensitivity: b
         return tuple(_with(x, reason=why) for x in (lr, mw, perm))
     if np.all(c == c[0]) and np.all(a == a[0]) and c[0] == a[0]:
         why = f"every learner first exceeds θ at unit {int(c[0])}: no difference"
-        return tuple(_with(x, reason=why, estimate=0.0, better=False) for x in (lr, mw, perm))
+        return tuple(_with(x, reason=why, estimate=0.0, better=None) for x in (lr, mw, perm))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         res = sps.logrank(censored(tc, n_units), censored(ta, n_units))
