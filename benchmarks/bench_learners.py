@@ -169,7 +169,8 @@ def summarise(rows: list[dict[str, Any]], motionless: float) -> list[dict[str, A
 def run_rows(run: Path, coupling: str) -> tuple[list[dict[str, Any]], float]:
     """Rows as :func:`train_learner` gives them, from a ``conbots evaluate``-d run folder: per
     (condition, learner) the mean FC d_F per unit under ``coupling`` (the score table's key, e.g.
-    ``none`` = retention, ``teacher`` = guided), and the motionless reference's mean d_F."""
+    ``none`` = retention, ``teacher`` = guided), and the motionless reference's mean d_F. Only
+    chains scored at every unit 0…U (U the highest unit scored) are kept."""
     import csv
 
     sums: dict[tuple[str, int, int], list[float]] = {}
@@ -181,8 +182,11 @@ def run_rows(run: Path, coupling: str) -> tuple[list[dict[str, Any]], float]:
         still = [float(r["distance"]) for r in csv.DictReader(handle)
                  if r["task"] == "fc" and r["coupling"] == coupling and r["reference"] == "motionless"]
     rows = []
+    last = max((u for _, _, u in sums), default=0)
     for condition, learner in sorted({(c, l) for c, l, _ in sums}):
         units = sorted(u for c, l, u in sums if (c, l) == (condition, learner))
+        if units != list(range(last + 1)):
+            continue  # an unfinished chain (training or evaluation still running): left out
         rows.append({"candidate": run.name, "condition": condition, "learner": learner, "units": units[-1],
                      "retention_dF": [float(np.mean(sums[condition, learner, u])) for u in units], "ms_per_step": float("nan")})
     return rows, float(np.mean(still)) if still else float("nan")
