@@ -8,9 +8,8 @@ from numpy.typing import NDArray
 from conbots_cli.analysis import stats
 from conbots_cli.analysis.results import H4Result
 from conbots_cli.analysis.hypotheses.protocol import HypothesisOptions, HypothesisResult
-from conbots_cli.analysis.valid_results import ValidResult
+from conbots_cli.analysis.valid_results import ValidResult, fmt
 from conbots_cli.analysis.valid_tests import design_text, post_convergence_means, spread_lines
-from conbots_cli.runtime.text import format_number
 
 
 class H4Variability:
@@ -48,9 +47,12 @@ class H4Variability:
     def details(self, result: HypothesisResult) -> str:
         """The units tested and the two SD slopes."""
         assert isinstance(result, H4Result)
-        units = f"units {result.units[0]}–{result.units[-1]}; " if result.units else "no unit; "
-        return units + (f"slope+ {format_number(result.trend_conn.slope, '.3g')}, "
-                        f"slope− {format_number(result.trend_alone.slope, '.3g')}")
+        if not result.units:
+            return "no unit after the convergence unit: no SD series, no slope"
+        units = f"units {result.units[0]}–{result.units[-1]}; "
+        slopes = [f"slope{sign} {fmt(t.slope, '.3g', 'not computed (' + (t.notes[0] if t.notes else 'too few units') + ')')}"
+                  for sign, t in (("+", result.trend_conn), ("−", result.trend_alone))]
+        return units + ", ".join(slopes)
 
 
 HYPOTHESIS = H4Variability()
