@@ -204,7 +204,9 @@ def _introduction(scores: RunScores, title: str, options: Mapping[str, Any], run
         f"Learners trained with the virtual teacher (**connected**, '+') and without it (**not connected**, "
         f"'−'), {cfg.get('learners', '?')} per condition, {cfg.get('units', '?')} game units of "
         f"{cfg.get('steps_per_unit', '?')} steps, modality {run_modality or '?'}, teacher: "
-        f"{teacher_text(scores.manifest)}. Tests: {options['test']}, outlier rule: {options['outliers']}, "
+        f"{teacher_text(scores.manifest)}. Verdicts: the {options['stats']['primary']} tests "
+        f"({'paired' if options['stats']['paired'] else 'independent groups'}; docs/statistics.md); "
+        f"paper-compatible lines: {options['test']}, outlier rule: {options['outliers']}, "
         f"α = {ALPHA}. Similarity is conbots' own scale (0–1, 1 = perfect; docs/scoring.md), not the paper's."
     )]
     if notes:
