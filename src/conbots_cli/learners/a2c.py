@@ -29,6 +29,7 @@ from pydantic import Field
 from conbots_cli.errors import ConbotsError
 from conbots_cli.learners.mlp_policy import MeanPolicy
 from conbots_cli.learners.protocol import LearnerState, Progress
+from conbots_cli.learners.sb3_common import quiet, step_callback
 from conbots_cli.learners.seeds import seeded_generators
 from conbots_cli.runtime.config import StrictModel
 from conbots_cli.runtime.jsonsafe import json_ready
@@ -58,29 +59,10 @@ def build_model(params: A2CConfig, env: Any, init_seed: int) -> Any:
     ``SB3-<time>`` folder in the temporary directory at every ``learn`` call)."""
     # SB3 is imported lazily: importing it (and torch) takes seconds, and the CLI starts without it
     from stable_baselines3 import A2C
-    from stable_baselines3.common.logger import Logger
 
     with seeded_generators(init_seed):
         model = A2C("MlpPolicy", env, device="cpu", verbose=0, seed=None, **params.model_dump())
-    model.set_logger(Logger(folder=None, output_formats=[]))
-    return model
-
-
-def _step_callback(progress: Progress) -> Any:
-    """An SB3 callback calling ``progress(steps done in the unit)`` after every step."""
-    from stable_baselines3.common.callbacks import BaseCallback  # lazily: see build_model
-
-    class StepCallback(BaseCallback):
-        def __init__(self) -> None:
-            super().__init__()
-            self.done = 0
-
-        def _on_step(self) -> bool:
-            self.done += 1
-            progress(self.done)
-            return True
-
-    return StepCallback()
+    return quiet(model)
 
 
 def train_unit(model: Any, steps: int, torch_seed: int, env_seed: int, progress: Progress | None = None) -> int:
@@ -90,7 +72,7 @@ def train_unit(model: Any, steps: int, torch_seed: int, env_seed: int, progress:
     the environment with ``env_seed``. Returns the steps trained.
     """
     before = model.num_timesteps
-    callback = _step_callback(progress) if progress is not None else None
+    callback = step_callback(progress) if progress is not None else None
     with seeded_generators(torch_seed):
         model.env.seed(int(env_seed))
         model._last_obs = None  # makes learn() reset the environment (with the seed above)

@@ -15,7 +15,7 @@ Shared by the SB3 actor-critic algorithms (A2C and PPO) as their
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -30,27 +30,50 @@ ArrayLikeObs = Any
 """Observations: an array-like of shape ``(P, n, 6)``, ``(n, 6)`` or ``(6,)``."""
 
 
-class MeanPolicy:
-    """P stacked deterministic actors of SB3 ``MlpPolicy`` snapshots (module docstring).
+def stack_layers(
+    states: Sequence[Mapping[str, np.ndarray]], layer_names: Callable[[Mapping[str, np.ndarray]], list[str]], what: str
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """The layers named by ``layer_names(state)`` (the same for every state) stacked over the
+    states: weights ``(P, out, in)`` and biases ``(P, out)`` per layer; ``ValueError`` naming a
+    missing tensor or differing networks (``what`` names the policy in the message)."""
+    if not states:
+        raise ValueError(f"{what}: no policies given")
+    names = layer_names(states[0])
+    weights: list[list[np.ndarray]] = [[] for _ in names]
+    biases: list[list[np.ndarray]] = [[] for _ in names]
+    for state in states:
+        if layer_names(state) != names:
+            raise ValueError(f"{what}: the snapshots have different policy networks")
+        for index, name in enumerate(names):
+            for kind, store in (("weight", weights), ("bias", biases)):
+                key = f"{name}.{kind}"
+                if key not in state:
+                    raise ValueError(f"policy tensor {key!r} is missing")
+                store[index].append(np.asarray(state[key]))
+    return [np.stack(layer) for layer in weights], [np.stack(layer) for layer in biases]
 
-    Layers ``weights[i]`` ``(P, out, in)`` and ``biases[i]`` ``(P, out)`` (torch's orientation),
-    tanh between layers, no activation after the last (the action mean). :meth:`act` maps
-    observations ``(P, n, 6)`` to actions ``(P, n, 2)`` in board units per step.
-    """
+
+class StackedActor:
+    """P stacked deterministic MLP actors in numpy float64: layers ``weights[i]`` ``(P, out, in)``
+    and ``biases[i]`` ``(P, out)`` (torch's orientation). :meth:`act` maps observations
+    ``(P, n, 6)`` to actions ``(P, n, 2)`` in board units per step; a subclass names its hidden
+    activation (:meth:`_hidden`) and how the last layer's output becomes an action
+    (:meth:`_action`)."""
+
+    label = "StackedActor"
 
     def __init__(self, weights: Sequence[np.ndarray], biases: Sequence[np.ndarray]) -> None:
         if not weights or len(weights) != len(biases):
-            raise ValueError("MeanPolicy: expected as many bias vectors as weight matrices (at least one)")
+            raise ValueError(f"{self.label}: expected as many bias vectors as weight matrices (at least one)")
         self.weights = [np.asarray(w, dtype=np.float64) for w in weights]
         self.biases = [np.asarray(b, dtype=np.float64) for b in biases]
-        count = self.weights[0].shape[0]
-        width = OBSERVATION_SIZE
+        count, width = self.weights[0].shape[0], OBSERVATION_SIZE
         for index, (w, b) in enumerate(zip(self.weights, self.biases)):
             if w.ndim != 3 or w.shape[0] != count or w.shape[2] != width or b.shape != (count, w.shape[1]):
-                raise ValueError(f"MeanPolicy layer {index}: weight {w.shape}, bias {b.shape} do not chain")
+                raise ValueError(f"{self.label} layer {index}: weight {w.shape}, bias {b.shape} do not chain")
             width = w.shape[1]
         if width != 2:
-            raise ValueError(f"MeanPolicy: the last layer gives {width} numbers, expected 2 (an action)")
+            raise ValueError(f"{self.label}: the last layer gives {width} numbers, expected 2 (an action)")
         # (P, in, out) copies so that the forward pass is x @ W + b
         self._w = [np.ascontiguousarray(w.transpose(0, 2, 1)) for w in self.weights]
         self._b = [b[:, None, :] for b in self.biases]
@@ -60,32 +83,11 @@ class MeanPolicy:
         """P, the number of stacked policies."""
         return self.weights[0].shape[0]
 
-    @classmethod
-    def from_state_dicts(cls, states: Sequence[Mapping[str, np.ndarray]]) -> MeanPolicy:
-        """Stack the actors of SB3 ``ActorCriticPolicy`` state dicts (``mlp_extractor.policy_net.
-        <i>.weight/bias`` in order, then ``action_net.weight/bias``); ``ValueError`` naming a
-        missing tensor."""
-        if not states:
-            raise ValueError("MeanPolicy: no policies given")
-        layer_names: list[str] | None = None
-        weights: list[list[np.ndarray]] = []
-        biases: list[list[np.ndarray]] = []
-        for state in states:
-            hidden = sorted((int(m.group(1)), key[: -len(".weight")]) for key in state if (m := _POLICY_LAYER.match(key)))
-            names = [name for _, name in hidden] + ["action_net"]
-            if layer_names is None:
-                layer_names = names
-                weights = [[] for _ in names]
-                biases = [[] for _ in names]
-            elif names != layer_names:
-                raise ValueError("MeanPolicy: the snapshots have different policy networks")
-            for index, name in enumerate(names):
-                for kind, store in (("weight", weights), ("bias", biases)):
-                    key = f"{name}.{kind}"
-                    if key not in state:
-                        raise ValueError(f"policy tensor {key!r} is missing")
-                    store[index].append(np.asarray(state[key]))
-        return cls([np.stack(layer) for layer in weights], [np.stack(layer) for layer in biases])
+    def _hidden(self, x: FloatArray) -> FloatArray:
+        raise NotImplementedError
+
+    def _action(self, x: FloatArray) -> FloatArray:
+        raise NotImplementedError
 
     def act(self, observations: ArrayLikeObs) -> FloatArray:
         """Deterministic actions for observations ``(P, n, 6)`` → ``(P, n, 2)`` (float64 holding
@@ -93,18 +95,15 @@ class MeanPolicy:
         are accepted too."""
         x = np.asarray(observations, dtype=np.float64)
         shape = x.shape
-        if x.ndim == 1:
-            x = x[None, None, :]
-        elif x.ndim == 2:
-            x = x[None, :, :]
+        x = x.reshape((1, 1, -1) if x.ndim == 1 else (1, *x.shape) if x.ndim == 2 else x.shape)
         if x.ndim != 3 or x.shape[0] != self.count or x.shape[2] != OBSERVATION_SIZE:
             raise ValueError(f"observations of shape {shape}: expected ({self.count}, n, {OBSERVATION_SIZE})")
         last = len(self._w) - 1
         for index, (w, b) in enumerate(zip(self._w, self._b)):
             x = np.matmul(x, w) + b
             if index < last:
-                x = np.tanh(x)
-        actions = physics.clip_actions(x.astype(np.float32).astype(np.float64))
+                x = self._hidden(x)
+        actions = self._action(x)
         if len(shape) == 1:
             return actions[0, 0]
         if len(shape) == 2:
@@ -115,4 +114,30 @@ class MeanPolicy:
         return self.act(observation)
 
 
-__all__ = ["MeanPolicy"]
+def _actor_critic_layers(state: Mapping[str, np.ndarray]) -> list[str]:
+    hidden = sorted((int(m.group(1)), key[: -len(".weight")]) for key in state if (m := _POLICY_LAYER.match(key)))
+    return [name for _, name in hidden] + ["action_net"]
+
+
+class MeanPolicy(StackedActor):
+    """P stacked deterministic actors of SB3 ``MlpPolicy`` snapshots (module docstring): tanh
+    between layers, no activation after the last (the action mean), rounded to float32 and
+    clipped to [−2, 2]."""
+
+    label = "MeanPolicy"
+
+    @classmethod
+    def from_state_dicts(cls, states: Sequence[Mapping[str, np.ndarray]]) -> MeanPolicy:
+        """Stack the actors of SB3 ``ActorCriticPolicy`` state dicts (``mlp_extractor.policy_net.
+        <i>.weight/bias`` in order, then ``action_net.weight/bias``); ``ValueError`` naming a
+        missing tensor."""
+        return cls(*stack_layers(states, _actor_critic_layers, cls.label))
+
+    def _hidden(self, x: FloatArray) -> FloatArray:
+        return np.tanh(x)
+
+    def _action(self, x: FloatArray) -> FloatArray:
+        return physics.clip_actions(x.astype(np.float32).astype(np.float64))
+
+
+__all__ = ["MeanPolicy", "StackedActor", "stack_layers"]

@@ -35,6 +35,7 @@ import numpy as np
 
 from conbots_cli.errors import ConbotsError
 from conbots_cli.learners.protocol import LearnerState, Progress
+from conbots_cli.learners.sb3_common import quiet, step_callback
 from conbots_cli.learners.seeds import seeded_generators
 from conbots_cli.runtime.jsonsafe import json_ready
 
@@ -47,31 +48,6 @@ REPLAY_FIELDS: tuple[str, ...] = ("observations", "next_observations", "actions"
 
 Optimizers = Callable[[Any], dict[str, Any]]
 """Maps an SB3 model to its optimizers by part name (``{"actor": …, "critic": …}``)."""
-
-
-def step_callback(progress: Progress) -> Any:
-    """An SB3 callback calling ``progress(steps done in the unit)`` after every step."""
-    from stable_baselines3.common.callbacks import BaseCallback  # lazily: SB3 and torch take seconds
-
-    class StepCallback(BaseCallback):
-        def __init__(self) -> None:
-            super().__init__()
-            self.done = 0
-
-        def _on_step(self) -> bool:
-            self.done += 1
-            progress(self.done)
-            return True
-
-    return StepCallback()
-
-
-def quiet(model: Any) -> Any:
-    """``model`` with a logger that writes nothing (SB3's default makes an empty folder per learn)."""
-    from stable_baselines3.common.logger import Logger
-
-    model.set_logger(Logger(folder=None, output_formats=[]))
-    return model
 
 
 def train_offpolicy_unit(model: Any, steps: int, torch_seed: int, env_seed: int, progress: Progress | None = None) -> int:
@@ -226,8 +202,6 @@ __all__ = [
     "load_optimizers",
     "load_replay",
     "optimizer_state",
-    "quiet",
     "replay_state",
-    "step_callback",
     "train_offpolicy_unit",
 ]

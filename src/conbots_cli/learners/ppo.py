@@ -23,7 +23,7 @@ from pydantic import Field
 
 from conbots_cli.learners.a2c import A2CLearner, policy_arrays
 from conbots_cli.learners.mlp_policy import MeanPolicy
-from conbots_cli.learners.off_policy import quiet
+from conbots_cli.learners.sb3_common import quiet
 from conbots_cli.learners.seeds import seeded_generators
 from conbots_cli.runtime.config import StrictModel
 

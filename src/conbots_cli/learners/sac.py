@@ -21,7 +21,8 @@ from typing import Any
 from pydantic import Field, field_validator
 
 from conbots_cli.learners.a2c import policy_arrays
-from conbots_cli.learners.off_policy import OffPolicyLearner, quiet
+from conbots_cli.learners.off_policy import OffPolicyLearner
+from conbots_cli.learners.sb3_common import quiet
 from conbots_cli.learners.seeds import seeded_generators
 from conbots_cli.learners.squashed_policy import SquashedPolicy
 from conbots_cli.runtime.config import StrictModel

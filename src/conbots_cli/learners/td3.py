@@ -23,7 +23,8 @@ import numpy as np
 from pydantic import Field
 
 from conbots_cli.learners.a2c import policy_arrays
-from conbots_cli.learners.off_policy import OffPolicyLearner, quiet
+from conbots_cli.learners.off_policy import OffPolicyLearner
+from conbots_cli.learners.sb3_common import quiet
 from conbots_cli.learners.sac import OffPolicyConfig
 from conbots_cli.learners.seeds import seeded_generators
 from conbots_cli.learners.squashed_policy import SquashedPolicy
