@@ -170,6 +170,15 @@ def test_learning_verdict_cases():
     assert slopes.p_slope == pytest.approx(stats.ttest_1samp(expected, 0.0).pvalue)
 
 
+def test_learning_verdict_stands_against_the_motionless_path():
+    rising = np.array([[0.01, 0.05], [0.02, 0.06], [0.015, 0.08]])  # learned, but from a corner
+    verdict = learning_verdict("alone", [0, 1], rising)
+    assert verdict.verdict == "learned"
+    assert "(0.060) is not above the motionless path's similarity (0.110)" in verdict.against_motionless(0.110)
+    assert "(0.060) is above the motionless path's similarity (0.050)" in verdict.against_motionless(0.050)
+    assert verdict.against_motionless(None) == ""
+
+
 def test_without_nan_rewrites_only_non_finite_words():
     assert clean("t=nan, p=NaN; -inf and inf") == f"t={NOT_COMPUTABLE}, p={NOT_COMPUTABLE}; {NOT_COMPUTABLE} and {NOT_COMPUTABLE}"
     assert clean("nano financial nanometre info 0.5") == "nano financial nanometre info 0.5"

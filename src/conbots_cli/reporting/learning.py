@@ -57,6 +57,16 @@ class LearningVerdict:
                 f"{self.improved} of {self.n} learners improved; paired t-test p = {format_p(self.p_paired)}")
         return text + "."
 
+    def against_motionless(self, motionless: float | None) -> str:
+        """Where the learners' median at the last unit stands against the motionless path's
+        similarity on the same episodes: improving on an untrained network that sits in a corner is
+        not yet tracking the target. Empty when either number is missing."""
+        if motionless is None or self.median_last is None:
+            return ""
+        side = "above" if self.median_last > motionless else "not above"
+        return (f" At unit {self.last_unit} the median ({self.median_last:.3f}) is {side} the motionless "
+                f"path's similarity ({motionless:.3f}).")
+
     def slope_line(self, label: str) -> str:
         """The second line: the per-learner slopes."""
         if self.p_slope is None or self.median_slope is None:

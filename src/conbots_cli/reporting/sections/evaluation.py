@@ -135,7 +135,8 @@ def _verdict_lines(analyses: Sequence[TaskAnalysis]) -> Block:
             if verdict is None:
                 continue
             label = f"{a.task.upper()} ({a.modality}), {CONDITION_NAMES[condition]}"
-            items.append(verdict.line(label))
+            motionless = a.references.get("motionless")
+            items.append(verdict.line(label) + verdict.against_motionless(motionless[0] if motionless else None))
             items.append(verdict.slope_line(label))
     if not items:
         return Para("Did they learn? No condition has learners to test.")
