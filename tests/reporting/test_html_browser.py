@@ -1,5 +1,6 @@
 """The HTML report in headless Chromium at 1400 px and 700 px: every figure decodes, the retention
-section comes first, and the page never scrolls sideways (wide tables scroll in their own box).
+section comes first, the page never scrolls sideways (wide tables scroll in their own box) and
+no table caption is cut.
 
 Skips cleanly where Chromium or the playwright package is absent (only the Python package is
 used, with the system's ``chromium``; never ``playwright install``).
@@ -37,10 +38,13 @@ def test_report_in_chromium_at_two_widths(tmp_path: Path):
                     images: [...document.images].map(i => i.complete && i.naturalWidth > 0),
                     widest: Math.max(...[...document.images].map(i => i.getBoundingClientRect().width)),
                     headings: [...document.querySelectorAll('h2')].map(h => h.textContent),
+                    captions: [...document.querySelectorAll('.table-caption')].map(
+                        c => c.getBoundingClientRect().right <= document.documentElement.clientWidth + 1),
                 })""")
                 assert info["scroll"] <= info["client"], f"page scrolls sideways at {width} px"
                 assert info["images"] and all(info["images"])
                 assert info["widest"] <= width
+                assert info["captions"] and all(info["captions"]), f"a table caption runs past the page at {width} px"
                 headings = info["headings"]
                 assert headings.index("Retention test (learner alone)") < headings.index(
                     "Performance under guidance (as trained)")

@@ -57,7 +57,7 @@ _CSS = """
 body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;max-width:1150px;margin:2em auto;padding:0 1em;color:#222;line-height:1.45}
 h1,h2,h3{color:#123}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:1.8em}
 table{border-collapse:collapse;margin:.6em 0 1.2em;font-size:.9em}th,td{border:1px solid #bbb;padding:.25em .55em;text-align:right}
-th{background:#eef2f5}td:first-child,th:first-child{text-align:left}caption{caption-side:top;text-align:left;font-style:italic;padding:.3em 0}
+th{background:#eef2f5}td:first-child,th:first-child{text-align:left}.table-caption{font-style:italic;margin:.8em 0 .3em}
 figure{margin:1em 0}figure img{max-width:100%;border:1px solid #ddd}figcaption{font-style:italic;font-size:.9em}
 pre{background:#f6f8fa;padding:.8em;overflow:auto;font-size:.82em}code{background:#f6f8fa;padding:0 .2em}
 .table-wrap{max-width:100%;overflow-x:auto}
@@ -75,11 +75,13 @@ def render_html(blocks: Sequence[Block], title: str) -> str:
         elif isinstance(block, Bullets):
             body.append("<ul>" + "".join(f"<li>{_inline_html(item)}</li>" for item in block.items) + "</ul>")
         elif isinstance(block, Table):
-            caption = f"<caption>{_inline_html(block.caption)}</caption>" if block.caption else ""
+            # the caption stands outside the table's scroll box, so it wraps to the page's width
+            # instead of running as wide as the table and being cut on a narrow screen
+            caption = f'<p class="table-caption">{_inline_html(block.caption)}</p>' if block.caption else ""
             head = "".join(f"<th>{_inline_html(h)}</th>" for h in block.header)
             rows = "".join("<tr>" + "".join(f"<td>{_inline_html(c)}</td>" for c in row) + "</tr>" for row in block.rows)
             # a wide table scrolls inside its own box instead of widening the page (narrow windows)
-            body.append(f'<div class="table-wrap"><table>{caption}<thead><tr>{head}</tr></thead>'
+            body.append(f'{caption}<div class="table-wrap"><table><thead><tr>{head}</tr></thead>'
                         f"<tbody>{rows}</tbody></table></div>")
         elif isinstance(block, Image):
             data = base64.b64encode(block.path.read_bytes()).decode("ascii")
