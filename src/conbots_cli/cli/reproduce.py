@@ -66,7 +66,7 @@ def register(app: typer.Typer) -> None:
 
     @app.command("reproduce")
     def reproduce(
-        preset: str | None = typer.Option(None, "--preset", help="quick (about 10 min on 2 cores) or paper (the paper's protocol)."),
+        preset: str | None = typer.Option(None, "--preset", help="quick (about 6–10 min on 2 cores) or paper (the paper's protocol)."),
         config: Path | None = typer.Option(None, "--config", help="A custom pipeline config (TOML/YAML/JSON; see examples/quick.toml)."),
         out: Path = typer.Option(Path("runs/reproduce"), "--out", help="Output folder (every stage writes inside it)."),
         recordings: Path | None = typer.Option(None, "--recordings", help="Use this recording (CSV/Parquet) instead of simulated pairs."),
