@@ -1,0 +1,257 @@
+"""N learner environments stepped together: the board of population-batched training.
+
+:class:`PopulationBoard` is N independent :class:`~conbots_cli.board.envs.LearnerEnv`'s in one
+object: one :func:`physics.step_pairs` call per group of learners sharing a condition (at most two
+calls a step: connected and alone), the teacher once per step for all N observations, and every
+learner's own random stream. Step ``i`` of learner ``n`` gives exactly what ``LearnerEnv`` with the
+same config, teacher, condition and seed gives (observations, rewards and truncations bit for bit;
+tested against N ``LearnerEnv``'s over full noisy episodes, connected and alone, FC and WESL).
+
+Per learner (``n``):
+
+* its generator is ``gymnasium.utils.seeding.np_random(env_seeds[n])`` at :meth:`PopulationBoard.reset`
+  (what ``LearnerEnv.reset(seed=...)`` makes), and every later episode of the learner is drawn
+  from it in the environments' reset order (:func:`~conbots_cli.board.envs.draw_episode`: episode
+  seed, then the whole episode's noise). Nothing of learner ``n`` depends on N or on the other
+  learners, so a learner gives the same numbers in a population of 1 or of 200;
+* its condition (``connected[n]``), its noise kind and level and its episode source (a sequence of
+  N, or one value for all); stiffness, step scale, episode cap and teacher are the population's.
+
+Auto-reset as SB3's ``VecEnv``: when learner ``n``'s episode is truncated (the environments never
+terminate), :meth:`PopulationBoard.step` returns the first observation of its next episode in
+``observations[n]`` and the last observation of the finished one in ``final_observations[n]``
+(equal to ``observations[n]`` for learners whose episode goes on), so a replay buffer stores
+``final_observations`` as the next observations.
+
+The teacher: a :class:`~conbots_cli.board.teacher_interface.BatchTeacher` is asked once per step
+for the ``(N, 6)`` teacher observations (float32 as ``LearnerEnv`` encodes them, passed as
+float64). The oracle is exact row by row. An MLP teacher (:class:`conbots_cli.teachers.policies.
+MlpTeacher`) computes its batch with one matrix product, whose last bit can differ from the
+one-row product ``LearnerEnv`` makes (≤ 2e−15 board units; measured); positions are rounded to
+2 decimals after the move, so this changes a position only when its exact value lies within
+≈ 1e−14 of a rounding boundary (never seen in the tests). ``teacher_rows=True`` asks the teacher
+one row at a time, exactly as ``LearnerEnv`` does (N calls a step). A plain callable teacher is
+always asked row by row.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
+
+import numpy as np
+from gymnasium.utils import seeding
+from numpy.typing import ArrayLike, NDArray
+
+from conbots_cli.board import physics
+from conbots_cli.board.envs import EpisodeSource, TeacherLike, _check_common, draw_episode
+from conbots_cli.board.observation import OBSERVATION_SIZE, encode_observation
+from conbots_cli.board.teacher_interface import BatchTeacher, OracleTeacher
+
+FloatArray = NDArray[np.float64]
+T = TypeVar("T")
+
+StepOutput = tuple[NDArray[np.float32], FloatArray, NDArray[np.bool_], NDArray[np.bool_], NDArray[np.float32]]
+"""``(observations (N, 6) float32, rewards (N,) float64, terminated (N,) bool, truncated (N,) bool,
+final_observations (N, 6) float32)``."""
+
+
+def _per_learner(value: T | Sequence[T], count: int, name: str, scalar: Callable[[Any], bool]) -> list[T]:
+    """``value`` repeated ``count`` times when ``scalar(value)``, else a sequence of ``count`` values."""
+    if scalar(value):
+        return [value] * count  # type: ignore[list-item]
+    values = list(value)  # type: ignore[arg-type]
+    if len(values) != count:
+        raise ValueError(f"{name}: {len(values)} values for {count} learners")
+    return values
+
+
+def _finite_actions(actions: ArrayLike, count: int, who: str) -> FloatArray:
+    """``actions`` as float64 ``(count, 2)``, finite, clipped to the action box; ``ValueError`` otherwise."""
+    array = np.asarray(actions, dtype=np.float64)
+    if array.shape != (count, 2):
+        raise ValueError(f"{who} actions of shape {array.shape}: expected ({count}, 2)")
+    if not np.isfinite(array).all():
+        raise ValueError(f"{who} actions hold NaN or infinite values")
+    return physics.clip_actions(array)
+
+
+class PopulationBoard:
+    """N independent learner environments stepped together (module docstring).
+
+    Keyword arguments: ``connected`` (one bool per learner: its condition; N is its length),
+    ``episode_source`` (one source for all, or one per learner; ``episode seed → (T, 2)`` target
+    rows, board units, as :class:`~conbots_cli.board.envs.LearnerEnv`'s; build it from a task with
+    :func:`conbots_cli.tasks.environments.task_episodes`), ``noise`` and ``noise_level`` (one for
+    all or one per learner), ``modality`` / ``stiffness``, ``step_scale``, ``max_steps`` and
+    ``teacher`` (default the oracle) as ``LearnerEnv``'s, ``teacher_rows`` (ask the teacher one
+    observation at a time, exactly as ``LearnerEnv``; default one batched call).
+    """
+
+    def __init__(
+        self,
+        *,
+        connected: Sequence[bool],
+        episode_source: EpisodeSource | Sequence[EpisodeSource],
+        teacher: TeacherLike | None = None,
+        modality: str | None = None,
+        stiffness: tuple[float, float] | physics.Stiffness | None = None,
+        noise: str | Sequence[str] = "normal",
+        noise_level: float | None | Sequence[float | None] = None,
+        step_scale: float = 1.0,
+        max_steps: int | None = None,
+        teacher_rows: bool = False,
+    ) -> None:
+        self.connected = np.array([bool(c) for c in connected], dtype=bool)
+        count = self.count = int(self.connected.shape[0])
+        if count < 1:
+            raise ValueError("connected: expected one condition per learner (at least one learner)")
+        self.sources: list[EpisodeSource] = _per_learner(episode_source, count, "episode_source", callable)
+        if not all(callable(source) for source in self.sources):
+            raise ValueError("episode_source: expected callables mapping an episode seed to (T, 2) rows")
+        self.noises: list[str] = _per_learner(noise, count, "noise", lambda v: isinstance(v, str))
+        raw_levels = _per_learner(noise_level, count, "noise_level", lambda v: v is None or np.isscalar(v))
+        self.noise_levels = [
+            _check_common(kind, level, step_scale, max_steps) for kind, level in zip(self.noises, raw_levels)
+        ]
+        self.stiffness = physics.resolve_stiffness(modality, stiffness)
+        self.step_scale = float(step_scale)
+        self.max_steps = None if max_steps is None else int(max_steps)
+        self.teacher = self._check_teacher(teacher)
+        self.teacher_rows = bool(teacher_rows) or not isinstance(self.teacher, BatchTeacher)
+        # physics groups: the learners of each condition, one step_pairs call each
+        self._groups = [(flag, np.flatnonzero(self.connected == flag)) for flag in (True, False)]
+        self._groups = [(flag, index) for flag, index in self._groups if index.size]
+        self._rngs: list[np.random.Generator] = []
+        self._episodes = np.zeros((count, 2, 2))
+        self._offsets = np.zeros((count, 2, 2))
+        self._last_row = np.ones(count, dtype=np.int64)
+        self._lengths = np.ones(count, dtype=np.int64)
+        self.episode_steps = np.zeros(count, dtype=np.int64)
+        """Steps taken in each learner's current episode ``(N,)``."""
+        self.episodes_started = np.zeros(count, dtype=np.int64)
+        """Episodes each learner has begun since :meth:`reset` ``(N,)``."""
+        self.state: physics.PairState | None = None
+        """Positions ``(N, 2)`` of every pair now (board units); ``state.step`` is not used."""
+
+    @staticmethod
+    def _check_teacher(teacher: TeacherLike | None) -> TeacherLike:
+        if teacher is None:
+            return OracleTeacher()
+        if isinstance(teacher, str) or not callable(teacher):
+            raise ValueError(
+                f"teacher {teacher!r}: expected a teacher object; resolve a spec with conbots_cli.teachers.resolve_teacher"
+            )
+        return teacher
+
+    # -- episodes ------------------------------------------------------------------------------
+
+    def _store_episode(self, n: int, episode: FloatArray, offsets: FloatArray) -> None:
+        """Put learner ``n``'s new episode ``(T, 2)`` and noise offsets into the padded arrays."""
+        length = episode.shape[0]
+        if length > self._episodes.shape[1]:
+            grown = max(length, 2 * self._episodes.shape[1])
+            pad = ((0, 0), (0, grown - self._episodes.shape[1]), (0, 0))
+            self._episodes = np.pad(self._episodes, pad)
+            self._offsets = np.pad(self._offsets, pad)
+        self._episodes[n, :length] = episode
+        self._offsets[n, :length] = offsets
+        self._last_row[n] = length - 1
+        self._lengths[n] = length if self.max_steps is None else min(length, self.max_steps)
+        self.episode_steps[n] = 0
+        self.episodes_started[n] += 1
+
+    def _new_episode(self, n: int) -> None:
+        """Draw learner ``n``'s next episode from its generator and put its pair at the start."""
+        episode, offsets = draw_episode(self._rngs[n], self.sources[n], self.noises[n], self.noise_levels[n])
+        self._store_episode(n, episode, offsets)
+        first = physics.reset_pairs(episode[0:1], offsets[0:1])
+        state = self.state
+        assert state is not None
+        state.teacher[n], state.learner[n] = first.teacher[0], first.learner[0]
+        state.target[n], state.seen_target[n] = first.target[0], first.seen_target[0]
+
+    def reset(self, env_seeds: Sequence[int]) -> NDArray[np.float32]:
+        """Start every learner's stream: learner ``n``'s generator from ``env_seeds[n]`` (a whole
+        number ≥ 0, as ``LearnerEnv.reset(seed=...)``), its first episode drawn from it. Returns the
+        learners' observations ``(N, 6)`` float32."""
+        seeds = list(env_seeds)
+        if len(seeds) != self.count:
+            raise ValueError(f"env_seeds: {len(seeds)} seeds for {self.count} learners")
+        self._rngs = []
+        for seed in seeds:
+            if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+                raise ValueError(f"env seed {seed!r}: expected a whole number >= 0")
+            self._rngs.append(seeding.np_random(int(seed))[0])
+        zeros = np.zeros((self.count, 2))
+        self.state = physics.PairState(zeros.copy(), zeros.copy(), zeros.copy(), zeros.copy(), 0)
+        self.episodes_started[:] = 0
+        for n in range(self.count):
+            self._new_episode(n)
+        return self.observations()
+
+    # -- stepping ------------------------------------------------------------------------------
+
+    def observations(self) -> NDArray[np.float32]:
+        """The learners' observations now ``(N, 6)`` float32 (their noisy view Ψ̃ of the target)."""
+        state = self._require_state()
+        return encode_observation(state.teacher, state.learner, state.seen_target)
+
+    def teacher_observations(self) -> NDArray[np.float32]:
+        """The teacher's observations now ``(N, 6)`` float32 (the true target Ψ)."""
+        state = self._require_state()
+        return encode_observation(state.teacher, state.learner, state.target)
+
+    def _require_state(self) -> physics.PairState:
+        if self.state is None:
+            raise RuntimeError("call reset() before using the population board")
+        return self.state
+
+    def teacher_actions(self) -> FloatArray:
+        """The teacher's clipped actions ``(N, 2)`` for the current state (board units per step)."""
+        observations = self.teacher_observations()
+        if self.teacher_rows:
+            answers = [np.asarray(self.teacher(row), dtype=np.float64) for row in observations]
+            if any(answer.size != 2 for answer in answers):
+                raise ValueError(f"teacher {self.teacher!r} returned an action that is not 2 numbers")
+            return _finite_actions(np.stack([a.reshape(2) for a in answers]), self.count, "teacher")
+        assert isinstance(self.teacher, BatchTeacher)
+        batch = observations.astype(np.float64).reshape(self.count, OBSERVATION_SIZE)
+        return _finite_actions(self.teacher.act(batch), self.count, "teacher")
+
+    def step(self, actions: ArrayLike) -> StepOutput:
+        """Step every learner with its action (``(N, 2)`` board units per step, clipped to
+        [−2, 2]); returns :data:`StepOutput` (auto-reset: module docstring)."""
+        state = self._require_state()
+        learner_actions = _finite_actions(actions, self.count, "learner")
+        teacher_actions = self.teacher_actions()
+        everyone = np.arange(self.count)
+        rows = np.minimum(self.episode_steps + 1, self._last_row)
+        next_targets, next_offsets = self._episodes[everyone, rows], self._offsets[everyone, rows]
+        rewards = np.empty(self.count)
+        new = physics.PairState(np.empty((self.count, 2)), np.empty((self.count, 2)), np.empty((self.count, 2)), np.empty((self.count, 2)), 0)
+        for flag, index in self._groups:
+            part = physics.PairState(state.teacher[index], state.learner[index], state.target[index], state.seen_target[index], 0)
+            result = physics.step_pairs(
+                part, teacher_actions[index], learner_actions[index], next_targets[index], next_offsets[index],
+                stiffness=self.stiffness, connected=bool(flag), step_scale=self.step_scale,
+            )
+            for name in ("teacher", "learner", "target", "seen_target"):
+                getattr(new, name)[index] = getattr(result.state, name)
+            rewards[index] = result.reward
+        self.state = new
+        self.episode_steps += 1
+        truncated = self.episode_steps >= self._lengths
+        observations = self.observations()
+        final = observations.copy()
+        for n in np.flatnonzero(truncated):
+            self._new_episode(int(n))
+        if truncated.any():
+            observations = self.observations()
+        return observations, rewards, np.zeros(self.count, dtype=bool), truncated, final
+
+    def close(self) -> None:
+        """Nothing to release (for symmetry with gymnasium environments)."""
+
+
+__all__ = ["PopulationBoard", "StepOutput"]
