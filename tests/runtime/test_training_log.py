@@ -97,3 +97,64 @@ def test_tensorboard_events_with_purge_on_resume(tmp_path):
     # the first run's unit-2 events are purged: each step once, unit 2 with the resumed values
     assert [step for step, _ in scalars] == [5, 10, 15, 20, 25, 30]
     assert [value for step, value in scalars if step > 15] == [-1.0, -1.0, -1.0]
+
+
+# --------------------------------------------------------------------------------------------
+# The learners' logs (SB3 callback + chains)
+
+
+def _config(algo: str, units: int, **table):
+    from conbots_cli.learners.config import LearnerRunConfig
+
+    return LearnerRunConfig.model_validate(
+        {"teacher": "oracle", "learners": 1, "units": units, "steps_per_unit": 40, "algo": algo, "conditions": ["connected"],
+         algo: table}
+    )
+
+
+@pytest.mark.parametrize(("algo", "table"), [("a2c", {}), ("sac", {"learning_starts": 10, "net_arch": [16]})])
+def test_a_resumed_run_writes_the_log_of_an_uninterrupted_one(tmp_path, algo, table):
+    from conbots_cli.learners.training import train_run
+
+    train_run(tmp_path / "whole", _config(algo, 3, **table))
+    train_run(tmp_path / "part", _config(algo, 1, **table))
+    chain = "learners/learner-00/connected/training.csv"
+    with open(tmp_path / "part" / chain, "a") as stream:
+        stream.write("2,45,9,0.1,,0.3\n")  # rows of a unit whose snapshot never got written
+    train_run(tmp_path / "part", _config(algo, 3, **table))
+    whole = (tmp_path / "whole" / chain).read_text()
+    assert (tmp_path / "part" / chain).read_text() == whole
+    data = read_training_log(tmp_path / "whole" / chain)
+    assert data["unit"][0] == 1 and data["unit"][-1] == 3 and data["steps"][-1] == 120
+    assert all(b > a for a, b in zip(data["steps"], data["steps"][1:]))
+    trained = [k for k, u in enumerate(data["updates"]) if u > 0]
+    for column in ("reward", "action_mean", "action_std"):
+        assert not any(math.isnan(v) for v in data[column])
+    for column in ("policy_loss", "value_loss", "grad_norm"):
+        assert trained and all(math.isfinite(data[column][k]) for k in trained)
+    if algo == "a2c":  # one row per update, every 5 steps; the gradient norm before clipping at 0.5
+        assert data["updates"] == [float(k) for k in range(1, 25)]
+        assert max(data["grad_norm"]) > 0.5 and all(v > 0 for v in data["entropy"])
+    else:  # one row per 5 steps; no update during the 10 warm-up steps
+        assert data["steps"][:3] == [5.0, 10.0, 15.0] and data["updates"][:2] == [0.0, 0.0]
+        assert all(math.isfinite(data["critic_grad_norm"][k]) and data["ent_coef"][k] > 0 for k in trained)
+
+
+@pytest.mark.parametrize(("algo", "table"), [("a2c", {}), ("sac", {"learning_starts": 10, "net_arch": [16]})])
+def test_logging_changes_no_number_of_the_training(algo, table):
+    import torch
+
+    from conbots_cli.learners.chains import build_learner
+
+    config = _config(algo, 1, **table)
+    states = []
+    for log in (None, []):
+        learner = build_learner(config, "connected", None, 7)
+        learner.train_unit(40, 11, 13, None, log=None if log is None else log.append)
+        states.append(learner.state().tensors)
+        learner.close()
+        if log is not None:
+            assert len(log) == 8 and log[-1]["steps"] == 40
+    assert sorted(states[0]) == sorted(states[1])
+    for name, tensor in states[0].items():
+        assert torch.equal(tensor, states[1][name]), name

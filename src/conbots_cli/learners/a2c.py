@@ -29,7 +29,7 @@ from pydantic import Field
 from conbots_cli.errors import ConbotsError
 from conbots_cli.learners.mlp_policy import MeanPolicy
 from conbots_cli.learners.protocol import LearnerState, Progress
-from conbots_cli.learners.sb3_common import quiet, step_callback
+from conbots_cli.learners.sb3_common import RowSink, quiet, training_callback
 from conbots_cli.learners.seeds import seeded_generators
 from conbots_cli.runtime.config import StrictModel
 from conbots_cli.runtime.jsonsafe import json_ready
@@ -65,14 +65,17 @@ def build_model(params: A2CConfig, env: Any, init_seed: int) -> Any:
     return quiet(model)
 
 
-def train_unit(model: Any, steps: int, torch_seed: int, env_seed: int, progress: Progress | None = None) -> int:
+def train_unit(
+    model: Any, steps: int, torch_seed: int, env_seed: int, progress: Progress | None = None, log: RowSink | None = None
+) -> int:
     """Train the SB3 ``model`` for one game unit of ``steps`` steps (rounded up to whole rollouts).
 
     Seeds the global generators with ``torch_seed`` for the unit (restored afterwards) and resets
-    the environment with ``env_seed``. Returns the steps trained.
+    the environment with ``env_seed``. ``log`` receives one training-log row per update
+    (:func:`~conbots_cli.learners.sb3_common.training_callback`). Returns the steps trained.
     """
     before = model.num_timesteps
-    callback = step_callback(progress) if progress is not None else None
+    callback = training_callback(progress, log) if progress is not None or log is not None else None
     with seeded_generators(torch_seed):
         model.env.seed(int(env_seed))
         model._last_obs = None  # makes learn() reset the environment (with the seed above)
@@ -139,8 +142,10 @@ class A2CLearner:
     def steps(self) -> int:
         return int(self.model.num_timesteps)
 
-    def train_unit(self, steps: int, torch_seed: int, env_seed: int, progress: Progress | None = None) -> int:
-        return train_unit(self.model, steps, torch_seed, env_seed, progress)
+    def train_unit(
+        self, steps: int, torch_seed: int, env_seed: int, progress: Progress | None = None, log: RowSink | None = None
+    ) -> int:
+        return train_unit(self.model, steps, torch_seed, env_seed, progress, log)
 
     def state(self) -> LearnerState:
         return model_state(self.model)

@@ -13,10 +13,16 @@ of its unbroken run of complete snapshots. Every unit reseeds every generator fr
 seeds (:mod:`conbots_cli.learners.seeds`) and nothing else carries over between units but the
 learner's state, which is exactly what a snapshot holds, so resuming gives bit for bit what an
 uninterrupted run gives, whatever the number of worker processes.
+
+Training log: each chain writes ``RUN/learners/learner-NN/<condition>/training.csv`` (one row per
+update, :mod:`conbots_cli.runtime.training_log`) and, with the ``tensorboard`` extra, TensorBoard
+events in ``tensorboard/`` beside it; a resumed chain keeps the rows through the unit it resumes
+from and drops the rest, so the log too equals an uninterrupted run's.
 """
 
 from __future__ import annotations
 
+import inspect
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -30,6 +36,7 @@ from conbots_cli.learners.config import LearnerRunConfig
 from conbots_cli.learners.protocol import Learner
 from conbots_cli.learners.seeds import derive_seed, torch_threads
 from conbots_cli.runtime import runs
+from conbots_cli.runtime.training_log import LOG_FILE, TENSORBOARD_DIR, TrainingLog
 from conbots_cli.tasks.environments import learner_env
 from conbots_cli.teachers import resolve_teacher
 
@@ -178,10 +185,20 @@ def _save_unit(job: ChainJob, learner: Learner, unit: int, unit_steps: int, seco
     snapshots.save_snapshot(runs.RunLayout(Path(job.run_dir)).snapshot_stem(job.learner, job.condition, unit), state, card)
 
 
+def accepts_log(learner: Learner) -> bool:
+    """Whether ``learner.train_unit`` takes the ``log`` keyword (a plugin algorithm written before
+    training logs existed does not; its chains write a log with no rows)."""
+    try:
+        return "log" in inspect.signature(learner.train_unit).parameters
+    except (TypeError, ValueError):
+        return False
+
+
 def train_chain(job: ChainJob, report: runs.Report, should_stop: runs.ShouldStop) -> ChainResult:
     """Train one chain from ``job.first_unit`` to ``job.last_unit``, saving a snapshot per unit.
 
     Stops early (after a whole unit) when ``should_stop()`` turns true. Runs with one torch thread.
+    Writes the chain's training log (module docstring).
     """
     config = LearnerRunConfig.model_validate(job.config)
     layout = runs.RunLayout(Path(job.run_dir))
@@ -190,8 +207,11 @@ def train_chain(job: ChainJob, report: runs.Report, should_stop: runs.ShouldStop
     def seed(unit: int, purpose: str) -> int:
         return derive_seed(config.seed, job.learner, job.condition, unit, purpose, config.paired_seeds)
 
-    with torch_threads(1):
+    chain_dir = layout.chain_dir(job.learner, job.condition)
+    log = TrainingLog(chain_dir / LOG_FILE, keep_through=job.resume_from, tensorboard_dir=chain_dir / TENSORBOARD_DIR, tag_prefix="learner/")
+    with torch_threads(1), log:
         learner = build_learner(config, job.condition, resolve_teacher(job.teacher_spec), seed(0, "init"))
+        takes_log = accepts_log(learner)
         if job.resume_from is not None:
             stem = layout.snapshot_stem(job.learner, job.condition, job.resume_from)
             learner.load_state(snapshots.load_state(stem), snapshots.where(stem))
@@ -208,8 +228,12 @@ def train_chain(job: ChainJob, report: runs.Report, should_stop: runs.ShouldStop
                     if done % PROGRESS_EVERY == 0:
                         report(runs.Event("steps", job.learner, job.condition, unit, float(done)))
 
+                def row(values: Any, unit: int = unit) -> None:
+                    log.write({"unit": unit, **values})
+
                 started = time.perf_counter()
-                trained = learner.train_unit(config.steps_per_unit, seeds["torch"], seeds["env"], progress)
+                extra = {"log": row} if takes_log else {}
+                trained = learner.train_unit(config.steps_per_unit, seeds["torch"], seeds["env"], progress, **extra)
                 seconds = time.perf_counter() - started
                 _save_unit(job, learner, unit, trained, seconds, seeds)
                 result.seconds.append(seconds)
@@ -225,6 +249,7 @@ __all__ = [
     "ChainResult",
     "ChainWork",
     "PROGRESS_EVERY",
+    "accepts_log",
     "build_learner",
     "chain_work",
     "iter_chains",

@@ -35,7 +35,7 @@ import numpy as np
 
 from conbots_cli.errors import ConbotsError
 from conbots_cli.learners.protocol import LearnerState, Progress
-from conbots_cli.learners.sb3_common import quiet, step_callback
+from conbots_cli.learners.sb3_common import RowSink, training_callback
 from conbots_cli.learners.seeds import seeded_generators
 from conbots_cli.runtime.jsonsafe import json_ready
 
@@ -50,15 +50,19 @@ Optimizers = Callable[[Any], dict[str, Any]]
 """Maps an SB3 model to its optimizers by part name (``{"actor": …, "critic": …}``)."""
 
 
-def train_offpolicy_unit(model: Any, steps: int, torch_seed: int, env_seed: int, progress: Progress | None = None) -> int:
+def train_offpolicy_unit(
+    model: Any, steps: int, torch_seed: int, env_seed: int, progress: Progress | None = None, log: RowSink | None = None
+) -> int:
     """Train the off-policy SB3 ``model`` for ``steps`` environment steps (one game unit).
 
     Seeds python, numpy and torch with ``torch_seed`` for the unit (restored afterwards), the action
     space's generator with it too (the warm-up actions), and resets the environment with
-    ``env_seed``. Returns the steps trained (``train_freq`` 1 step: exactly ``steps``).
+    ``env_seed``. ``log`` receives one training-log row per 5 steps
+    (:func:`~conbots_cli.learners.sb3_common.training_callback`). Returns the steps trained
+    (``train_freq`` 1 step: exactly ``steps``).
     """
     before = model.num_timesteps
-    callback = step_callback(progress) if progress is not None else None
+    callback = training_callback(progress, log) if progress is not None or log is not None else None
     with seeded_generators(torch_seed):
         model.action_space.seed(int(torch_seed))
         model.env.seed(int(env_seed))
@@ -151,8 +155,10 @@ class OffPolicyLearner:
     def steps(self) -> int:
         return int(self.model.num_timesteps)
 
-    def train_unit(self, steps: int, torch_seed: int, env_seed: int, progress: Progress | None = None) -> int:
-        return train_offpolicy_unit(self.model, steps, torch_seed, env_seed, progress)
+    def train_unit(
+        self, steps: int, torch_seed: int, env_seed: int, progress: Progress | None = None, log: RowSink | None = None
+    ) -> int:
+        return train_offpolicy_unit(self.model, steps, torch_seed, env_seed, progress, log)
 
     def state(self) -> LearnerState:
         model = self.model

@@ -32,6 +32,8 @@ from pydantic import BaseModel
 
 Progress = Callable[[int], None]
 """Called after every training step with the steps done so far in the unit."""
+RowLog = Callable[[Mapping[str, Any]], None]
+"""Receives one training-log row (see :meth:`Learner.train_unit`)."""
 
 
 @runtime_checkable
@@ -68,11 +70,15 @@ class Learner(Protocol):
     def steps(self) -> int:
         """Environment steps trained so far."""
 
-    def train_unit(self, steps: int, torch_seed: int, env_seed: int, progress: Progress | None = None) -> int:
+    def train_unit(
+        self, steps: int, torch_seed: int, env_seed: int, progress: Progress | None = None, log: RowLog | None = None
+    ) -> int:
         """Train one game unit of ``steps`` steps (an algorithm may round up, see
         :meth:`LearnerAlgorithm.unit_granularity`): reseed the global generators with
         ``torch_seed`` for the unit (restoring them afterwards) and reset the environment with
-        ``env_seed``. Returns the steps trained."""
+        ``env_seed``. ``log`` (optional) receives training-log rows, dicts of the columns of
+        :data:`conbots_cli.runtime.training_log.LEARNER_COLUMNS` but ``unit``; logging must not
+        change any number of the training. Returns the steps trained."""
 
     def state(self) -> LearnerState:
         """The resumable state (a copy, safe to keep)."""
@@ -113,4 +119,4 @@ class LearnerAlgorithm(Protocol):
         (torch tensors or numpy arrays), in order; ``ValueError`` when they do not fit."""
 
 
-__all__ = ["BatchPolicy", "Learner", "LearnerAlgorithm", "LearnerState", "Progress"]
+__all__ = ["BatchPolicy", "Learner", "LearnerAlgorithm", "LearnerState", "Progress", "RowLog"]

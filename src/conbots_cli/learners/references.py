@@ -60,7 +60,8 @@ class ReferenceLearner:
     def steps(self) -> int:
         return self._steps
 
-    def train_unit(self, steps: int, torch_seed: int, env_seed: int, progress: Progress | None = None) -> int:
+    def train_unit(self, steps: int, torch_seed: int, env_seed: int, progress: Progress | None = None, log: Any = None) -> int:
+        # no updates, so no training-log rows (``log`` is accepted and left unused)
         self._steps += int(steps)
         if progress is not None:
             progress(int(steps))
