@@ -288,12 +288,9 @@ def test_h4_bad_convergence_unit() -> None:
 
 def test_both_constant_equal_is_nan_whatever_scipy_does() -> None:
     c, a = [0.1] * 10, [0.1] * 7
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        ref = sps.ttest_ind(c, a, equal_var=False)
     # scipy's answer here depends on its version and on round-off in the mean of identical
-    # floats (nan in some versions, a spurious finite t in others); ours must not.
-    assert math.isnan(float(ref.statistic)) or math.isfinite(float(ref.statistic))
+    # floats (nan in some versions, a spurious finite t in others); ours must not. (The check of
+    # scipy's answer that stood here could not fail: nan or finite.)
     for equal_var in (False, True):
         res = compare(c, a, hypothesis="X", equal_var=equal_var)
         assert math.isnan(res.statistic) and math.isnan(res.p_value)

@@ -284,10 +284,11 @@ def test_teacher_env_heuristic_learner_and_diagnostic_reward():
 def test_teacher_env_is_coupled_by_default():
     env = teacher_env(task=TASK, modality="HL", noise="none")
     env.reset(seed=0, options={"target": np.array([[31.0, 30.0], [31.0, 30.0], [31.0, 30.0]])})
-    env.step(np.array([2.0, 2.0], dtype=np.float32))
+    _, _, _, _, before = env.step(np.array([2.0, 2.0], dtype=np.float32))
     _, _, _, _, info = env.step(np.zeros(2, dtype=np.float32))
     assert np.linalg.norm(info["learner_force"]) > 0
-    # the learner's force is k_L/100 · (Υ − Λ) with k_L = 0.6 for HL
+    # the learner's force is k_L/100 · (Υ − Λ) with k_L = 0.6 for HL, from the positions before the move
+    np.testing.assert_allclose(info["learner_force"], 0.6 * (before["teacher"] - before["learner"]) / 100, rtol=1e-12)
     assert env.stiffness == physics.Stiffness(1.8, 0.6)
 
 

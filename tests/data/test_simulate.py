@@ -25,6 +25,7 @@ from conbots_cli.data.simulate import (
     simulated_summaries,
     with_overrides,
 )
+from error_lines import one_error_line
 from reference_data import ARCHIVES
 
 
@@ -134,7 +135,8 @@ def test_cli_simulate_then_import(tmp_path: Path, suffix: str, capsys: pytest.Ca
 
 def test_cli_simulate_bad_output(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["record-simulate", "--out", str(tmp_path / "sim.txt")]) == 2
-    assert "Traceback" not in capsys.readouterr().err
+    line = one_error_line(capsys)
+    assert line.startswith("error: ") and "sim.txt" in line and "unknown file type '.txt'" in line
 
 
 def test_format_comparison() -> None:

@@ -31,6 +31,7 @@ from conbots_cli.experiments.robustness import (
     run_sweep,
     setting_seed,
 )
+from error_lines import one_error_line
 
 TABLES = ("robustness.json", "robustness.csv", "robustness.md")
 
@@ -388,4 +389,6 @@ def test_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main([*args[:-2], "--executor", "threads"]) == 2
     assert "--executor 'threads'" in capsys.readouterr().err
     assert main([*args, "--episodes", "fc"]) == 2
+    assert one_error_line(capsys) == "error: --episodes 'fc': expected TASK=COUNT pairs, e.g. fc=50,wesl=26"
     assert main([*args[:-2], "--executor", "local", "--address", "auto"]) == 2
+    assert one_error_line(capsys) == "error: --address 'auto' is only for --executor ray"

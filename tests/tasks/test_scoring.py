@@ -239,7 +239,12 @@ def test_fc_similarity_drops_monotonically_with_a_shift(fc_target: np.ndarray) -
 def test_fc_motionless_path_is_near_the_bottom(fc_target: np.ndarray) -> None:
     still = np.full_like(fc_target, 30.0)
     score = scoring.score_absolute(still, fc_target)
-    assert 0.03 < score.similarity < 0.15
+    # a constant path's Fréchet distance is its farthest target point; docs/scoring.md: motionless
+    # d/R = 1.018 ± 0.044 and similarity 0.102 ± 0.019 over the calibration episodes
+    assert score.distance == pytest.approx(np.linalg.norm(fc_target - 30.0, axis=1).max(), rel=1e-12)
+    assert score.details["distance_ratio"] == pytest.approx(1.018, abs=0.044)
+    assert score.similarity == pytest.approx(0.102, abs=0.019)
+    assert score.similarity == pytest.approx(math.exp(-(score.details["distance_ratio"] / 0.6722) ** 2), rel=1e-3)
 
 
 @pytest.mark.parametrize("factor", [1.5, 0.7])
@@ -264,7 +269,7 @@ def test_wesl_degenerate_paths_stay_low() -> None:
     tiny_copy = 0.05 * (target - target.mean(0)) + 30.0
     s_still = scoring.score_shape(still, target)
     assert s_still.distance == pytest.approx(scoring.target_radius(target))  # moved onto the centroid
-    assert s_still.similarity < 0.15
+    assert s_still.similarity == pytest.approx(math.exp(-(1.0 / 0.6722) ** 2), abs=1e-4)  # 0.109 (docs/scoring.md)
     for path in (scribble, tiny_copy):
         score = scoring.score_shape(path, target)
         assert score.details["scale"] <= scoring.SHAPE_SCALE_BOUNDS[1]

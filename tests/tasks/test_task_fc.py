@@ -141,9 +141,12 @@ def test_scores_keep_the_absolute_position(fc):
     assert perfect.similarity == 1.0 and perfect.distance == 0.0
     shifted = fc.score(target + [8.0, 0.0], target)  # the right shape in the wrong place
     assert shifted.distance == pytest.approx(8.0)
-    assert shifted.similarity < 0.7
+    radius = np.linalg.norm(target - target.mean(0), axis=1).max()  # R of docs/scoring.md
+    assert shifted.similarity == pytest.approx(math.exp(-(8.0 / (0.6722 * radius)) ** 2), rel=1e-3)
     motionless = fc.score(np.full_like(target, 30.0), target)
-    assert motionless.similarity < 0.2
+    assert motionless.distance == pytest.approx(np.linalg.norm(target - 30.0, axis=1).max(), rel=1e-12)
+    assert motionless.similarity == pytest.approx(math.exp(-(motionless.distance / (0.6722 * radius)) ** 2), rel=1e-3)
+    assert motionless.similarity == pytest.approx(0.102, abs=2 * 0.019)  # the calibration's motionless row, ± 2 sd
 
 
 def heuristic_paths(targets: np.ndarray, sigma: float, seed: int) -> np.ndarray:

@@ -22,6 +22,7 @@ from conbots_cli.teachers.quality import (
     tracking_quality,
 )
 from conbots_cli.teachers import BatchTeacher, OracleTeacher
+from error_lines import one_error_line
 from reference_data import ARCHIVES
 
 
@@ -116,16 +117,21 @@ def test_teacher_card_cli_on_the_oracle(tmp_path: Path, capsys: pytest.CaptureFi
     data = tmp_path / "expert_HH.npz"
     save_expert_dataset(oracle_dataset(count=6, length=40, seed=3), data)
     out = tmp_path / "card.json"
-    argv = ["teacher-card", "oracle", "--expert", str(data), "--episodes", "2", "--discriminator-steps", "100", "--json", str(out)]
+    argv = ["teacher-card", "oracle", "--expert", str(data), "--episodes", "10", "--discriminator-steps", "100", "--json", str(out)]
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "FC tracking similarity" in printed and "AUC" in printed
     summary = json.loads(out.read_text())
     assert summary["coupling"] == "HH" and summary["stiffness"] == [1.8, 1.8]
-    assert 0.0 <= summary["auc"] <= 1.0 and summary["tracking_similarity"] > 0.8
+    # docs/teacher.md's oracle row (10 FC episodes, HH): tracking 0.884, Fréchet 3.07, teacher–target 0.08
+    assert summary["tracking_similarity"] == pytest.approx(0.884, abs=0.0005)
+    assert summary["tracking_frechet"] == pytest.approx(3.07, abs=0.005)
+    assert summary["teacher_target_distance"] == pytest.approx(0.08, abs=0.005)
+    assert summary["auc"] < 0.7  # the oracle against its own demonstrations: near chance
     assert main(argv) == 0
     assert json.loads(out.read_text()) == summary
     assert main(["teacher-card", "oracle", "--episodes", "2", "--modality", "ZZ"]) == 2
+    assert one_error_line(capsys) == "error: --modality 'ZZ': expected one of HH, LL, HL, LH"
 
 
 @pytest.mark.archives
@@ -133,12 +139,15 @@ def test_teacher_card_cli_on_the_oracle(tmp_path: Path, capsys: pytest.CaptureFi
 def test_teacher_card_on_the_published_hh_archive(tmp_path: Path) -> None:
     out = tmp_path / "hh.json"
     archive = ARCHIVES / "HH_teacher.zip"
-    assert main(["teacher-card", str(archive), "--episodes", "2", "--discriminator-steps", "200", "--json", str(out)]) == 0
+    assert main(["teacher-card", str(archive), "--episodes", "10", "--discriminator-steps", "200", "--json", str(out)]) == 0
     summary = json.loads(out.read_text())
     assert summary["coupling"] == "HH"
     assert "its own demonstrations" in summary["expert"]
     assert summary["held_out_trajectories"] == 50
-    assert 0.5 < summary["tracking_similarity"] < 1.0
+    # docs/teacher.md's published-HH row (10 FC episodes): tracking 0.873, Fréchet 3.45, teacher–target 1.45
+    assert summary["tracking_similarity"] == pytest.approx(0.873, abs=0.0005)
+    assert summary["tracking_frechet"] == pytest.approx(3.45, abs=0.005)
+    assert summary["teacher_target_distance"] == pytest.approx(1.45, abs=0.005)
     assert 0.5 <= summary["auc"] <= 1.0
 
 
