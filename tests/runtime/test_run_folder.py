@@ -44,8 +44,13 @@ def test_claim_resume_refuse_and_force(tmp_path: Path):
     run.manifest_path.write_text(json.dumps({"format": "another"}))
     with pytest.raises(ConbotsError, match="not a toy manifest"):
         run.read_manifest()
-    with run.lock() as held:
-        assert held is run
+    with pytest.raises(ConbotsError, match="not a toy manifest"):
+        with run.lock():
+            pass  # the lock checks the folder's kind before the block writes anything
+    assert not (run.root / ".lock").exists()
+    with other.lock() as held:
+        assert held is other and (other.root / ".lock").is_file()
+    assert not (other.root / ".lock").exists()
 
 
 def test_stage_stamps(tmp_path: Path):

@@ -21,7 +21,8 @@ Three executors:
   crash of the task is a crash of the caller. For debugging and small runs.
 * :class:`LocalExecutor` (``local``, the default): a ``concurrent.futures.ProcessPoolExecutor`` with
   ``workers`` processes started with the ``spawn`` method (no fork of a process that holds torch
-  threads or a Ray connection). At most ``workers`` tasks are in flight at a time.
+  threads or a Ray connection). At most ``workers`` tasks are in flight at a time. Its workers die
+  with the command (:mod:`conbots_cli.runtime.parent_death`: ``PR_SET_PDEATHSIG`` on Linux).
 * :class:`RayExecutor` (``ray``): Ray tasks (``pip install 'conbots[ray]'``). ``address=None``
   starts a private local Ray instance with ``workers`` CPUs (shut down again on :meth:`close`);
   ``"auto"`` joins the cluster of this node (``ray start --head`` / ``ray start --address …``);
@@ -75,6 +76,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol, TypeVar, runtime_checkable
 
 from conbots_cli.errors import ConbotsError
+from conbots_cli.runtime.parent_death import die_with_parent
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -222,13 +224,17 @@ def _check_counts(workers: int, max_retries: int) -> None:
         raise ConbotsError(f"--max-retries {max_retries}: expected a whole number >= 0")
 
 
-def _single_thread_worker(events: Any, stop: Any) -> None:
-    """Initializer of a local worker: keep the driver's event queue and stop flag as this process's
-    reporting channel, and use one OpenMP/BLAS thread (torch reads the variable when it is
+def _single_thread_worker(events: Any, stop: Any, parent_pid: int | None = None) -> None:
+    """Initializer of a local worker: die with the driver (``parent_pid``;
+    :func:`conbots_cli.runtime.parent_death.die_with_parent`: a ``kill -9`` of the command leaves
+    no worker writing into its folder), keep the driver's event queue and stop flag as this
+    process's reporting channel, and use one OpenMP/BLAS thread (torch reads the variable when it is
     imported), so workers do not oversubscribe the CPUs. Tasks that use torch should still set its
     thread count themselves, as the robustness cells and learner chains do; torch is not imported
     here, so a worker that never needs it starts fast."""
     global _channel_report, _channel_should_stop
+    if parent_pid is not None:
+        die_with_parent(parent_pid)
     _channel_report, _channel_should_stop = events.put, stop.is_set
     for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ.setdefault(name, "1")
@@ -261,7 +267,7 @@ class LocalExecutor(_ExecutorBase):
             max_workers=self.workers,
             mp_context=self._context,
             initializer=_single_thread_worker,
-            initargs=(self._events, self._stop),
+            initargs=(self._events, self._stop, os.getpid()),
         )
 
     def _discard_pool(self) -> None:

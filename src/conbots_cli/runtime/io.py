@@ -1,17 +1,22 @@
-"""Small file helpers shared by every stage: atomic writes, checksums, config files."""
+"""Small file helpers shared by every stage: atomic writes (of a file, :func:`atomic_path`; of a
+folder's contents, :func:`staged_folder`), checksums, config files."""
 
 from __future__ import annotations
 
 import hashlib
 import json
 import os
+import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 from conbots_cli.errors import ConbotsError
+
+LOCK_FILE = ".lock"
+"""The lock file of a folder being written (:func:`conbots_cli.runtime.run_folder.lock_folder`)."""
 
 
 @contextmanager
@@ -22,16 +27,17 @@ def atomic_path(destination: str | os.PathLike[str], suffix: str = "") -> Iterat
     ``destination`` (if any) is untouched. A full disk is reported as a :class:`ConbotsError`.
     """
     destination = Path(destination)
-    destination.parent.mkdir(parents=True, exist_ok=True)
-    handle, name = tempfile.mkstemp(
-        prefix=f".{destination.name}.", suffix=suffix + ".tmp", dir=destination.parent
-    )
+    try:
+        destination.parent.mkdir(parents=True, exist_ok=True)
+        handle, name = tempfile.mkstemp(
+            prefix=f".{destination.name}.", suffix=suffix + ".tmp", dir=destination.parent
+        )
+    except OSError as exc:  # a folder the user cannot write, a full disk, a file in the way
+        raise ConbotsError(f"{destination}: could not write ({exc.strerror or exc})") from None
     os.close(handle)
     temporary = Path(name)
     # mkstemp creates the file 0600; give the result the permissions an ordinary open() would.
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(temporary, 0o666 & ~umask)
+    os.chmod(temporary, 0o666 & ~current_umask())
     try:
         yield temporary
         os.replace(temporary, destination)
@@ -41,6 +47,77 @@ def atomic_path(destination: str | os.PathLike[str], suffix: str = "") -> Iterat
     except BaseException:
         temporary.unlink(missing_ok=True)
         raise
+
+
+def current_umask() -> int:
+    """The process's umask (read by setting it and restoring it at once)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask
+
+
+def _is_owned_default(name: str) -> bool:
+    return True
+
+
+@contextmanager
+def staged_folder(
+    root: str | os.PathLike[str], owned: Callable[[str], bool] = _is_owned_default, lock_file: str = LOCK_FILE
+) -> Iterator[Path]:
+    """Yield an empty sibling folder to build ``root``'s new contents in; swap it in on success.
+
+    ``root``'s contents are then replaced as a whole or not at all: the new folder is built beside
+    it (``.<name>.new-…``), the entries of ``root`` that ``owned(name)`` rejects (a user's notes)
+    are moved into it, and two renames swap the folders; the old one is kept until the swap
+    succeeded and removed only then. A held lock file is hard-linked into the new folder first, so
+    the lock is never off. On any failure (a full disk, an exception, Ctrl-C) the sibling is
+    removed and ``root`` is left exactly as it was; an ``OSError`` becomes a one-line
+    :class:`ConbotsError`.
+    """
+    root = Path(root)
+    try:
+        root.parent.mkdir(parents=True, exist_ok=True)
+        staged = Path(tempfile.mkdtemp(prefix=f".{root.name}.new-", dir=root.parent))
+        os.chmod(staged, 0o777 & ~current_umask())
+    except OSError as exc:
+        raise ConbotsError(f"{root}: could not create a folder beside it to build in ({exc.strerror or exc})") from None
+    try:
+        yield staged
+        _swap_in(root, staged, owned, lock_file)
+    except OSError as exc:
+        shutil.rmtree(staged, ignore_errors=True)
+        raise ConbotsError(f"{root}: could not write ({exc.strerror or exc}); the folder was left as it was") from None
+    except BaseException:
+        shutil.rmtree(staged, ignore_errors=True)
+        raise
+
+
+def _swap_in(root: Path, staged: Path, owned: Callable[[str], bool], lock_file: str) -> None:
+    """Replace ``root`` by ``staged`` (built), keeping ``root``'s entries that are not ``owned``."""
+    if not root.exists():
+        os.rename(staged, root)
+        return
+    moved: list[str] = []
+    old: Path | None = None
+    try:
+        for entry in sorted(root.iterdir()):
+            if entry.name == lock_file:
+                os.link(entry, staged / lock_file)
+            elif not owned(entry.name):
+                os.rename(entry, staged / entry.name)
+                moved.append(entry.name)
+        old = Path(tempfile.mkdtemp(prefix=f".{root.name}.old-", dir=root.parent))
+        os.rename(root, old)  # replaces the empty folder mkdtemp made
+        os.rename(staged, root)
+    except OSError:
+        if old is not None and not root.exists() and any(old.iterdir()):
+            os.rename(old, root)
+        for name in moved:
+            os.rename(staged / name, root / name)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
 
 
 def write_text_atomic(destination: str | os.PathLike[str], text: str) -> None:

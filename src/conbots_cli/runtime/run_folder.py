@@ -17,8 +17,11 @@ knows
 * **stage stamps** (:meth:`RunFolder.write_stamp`, :meth:`RunFolder.finished_stamp`): small JSON
   files ``stages/<stage>.json`` that say a stage of a composed run finished with a given key and
   which files it wrote (``conbots reproduce`` skips a stage whose stamp still matches);
-* **a lock** (:meth:`RunFolder.lock`): a hook for an exclusive lock held while a run writes; today a
-  no-op (issue 13 adds an ``fcntl.flock`` on ``.lock`` here, and every caller gets it).
+* **a lock** (:meth:`RunFolder.lock`, :func:`lock_folder`): one writer per folder. The command holds
+  an exclusive ``fcntl.flock`` on ``root/.lock`` (which holds its PID) for its whole life; a second
+  writer is refused with one line naming the holder's PID. The kernel drops the lock when the
+  holder exits in any way (``kill -9`` included); a clean exit also removes the file, so a folder
+  the command refused is left exactly as it was.
 
 Each caller keeps its own layout (a thin class with the folder's paths) and its own wording of the
 refusals (:class:`FolderMessages`), which users and tests already know.
@@ -27,8 +30,11 @@ refusals (:class:`FolderMessages`), which users and tests already know.
 from __future__ import annotations
 
 import contextlib
+import errno
+import fcntl
 import hashlib
 import json
+import os
 import shutil
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
@@ -37,7 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from conbots_cli.errors import ConbotsError
-from conbots_cli.runtime.io import read_json_file, sha256_file, write_text_atomic
+from conbots_cli.runtime.io import LOCK_FILE, read_json_file, sha256_file, write_text_atomic
 from conbots_cli.runtime.jsonsafe import json_ready
 
 MANIFEST_FILE = "manifest.json"
@@ -99,6 +105,127 @@ def shown(value: Any) -> str:
 
 
 # --------------------------------------------------------------------------------------------
+# One writer per folder
+
+_held: dict[str, int] = {}
+"""Folders this process holds (resolved path → nesting depth): a composed command that locks a
+folder its stage locks again does not refuse itself."""
+
+
+def _holder(fd: int) -> str:
+    """The PID written in an open lock file, or ``unknown``."""
+    try:
+        text = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+    except OSError:
+        return "unknown"
+    return text if text.isdigit() else "unknown"
+
+
+def _acquire(path: Path, where: str) -> int:
+    """An open descriptor of ``path`` holding an exclusive ``flock`` (this PID written into it).
+
+    A holder that releases removes the file while it still holds it, so a descriptor locked after
+    waiting may name a file that is gone (or replaced): then the lock is taken again on the new one.
+    """
+    for _ in range(20):
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        except OSError as exc:
+            raise ConbotsError(f"{where}: cannot write a lock file there ({exc.strerror or exc})") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            holder = _holder(fd)
+            os.close(fd)
+            if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise ConbotsError(
+                    f"{where}: in use by another conbots command (PID {holder}); wait for it to finish or stop it"
+                ) from None
+            raise ConbotsError(f"{where}: could not lock ({exc.strerror or exc})") from None
+        try:
+            current = os.stat(path)
+            mine = os.fstat(fd)
+            same = (current.st_ino, current.st_dev) == (mine.st_ino, mine.st_dev)
+        except FileNotFoundError:
+            same = False
+        if same:
+            try:
+                os.ftruncate(fd, 0)
+                os.pwrite(fd, f"{os.getpid()}\n".encode("ascii"), 0)
+            except OSError:  # a full disk: the lock holds all the same, its PID is just not shown
+                pass
+            return fd
+        os.close(fd)
+    raise ConbotsError(f"{where}: could not lock (the lock file keeps being replaced)")
+
+
+def _release(fd: int, path: Path) -> None:
+    """Remove the lock file (if it is still ours) while holding it, then drop the lock."""
+    try:
+        if os.path.samestat(os.stat(path), os.fstat(fd)):
+            path.unlink()
+    except OSError:
+        pass
+    os.close(fd)
+
+
+@contextlib.contextmanager
+def lock_folder(root: str | Path, label: str = "run folder") -> Iterator[Path]:
+    """Hold ``root`` for this command alone while the block runs (creating it if needed).
+
+    An exclusive ``fcntl.flock`` on ``root/.lock`` (:data:`LOCK_FILE`), which holds this process's
+    PID; another process holding it → one-line :class:`ConbotsError` naming its PID. The lock is
+    released when the block ends in any way (an exception, Ctrl-C) and by the kernel when the
+    process dies (``kill -9``: the stale file is then taken over). On release the file is removed,
+    and a folder this call created is removed again if it is still empty, so a refused or failed
+    command leaves no trace. Nested calls for the same folder in one process are no-ops.
+    """
+    root = Path(root)
+    key = str(root.resolve())
+    if key in _held:
+        _held[key] += 1
+        try:
+            yield root
+        finally:
+            _held[key] -= 1
+        return
+    where = f"{label} {root}"
+    if root.exists() and not root.is_dir():
+        raise ConbotsError(f"{where}: exists and is not a directory")
+    created = not root.exists()
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConbotsError(f"{where}: could not create ({exc.strerror or exc})") from None
+    try:
+        fd = _acquire(root / LOCK_FILE, where)
+    except BaseException:
+        if created:
+            _remove_if_empty(root)
+        raise
+    _held[key] = 1
+    try:
+        yield root
+    finally:
+        del _held[key]
+        _release(fd, root / LOCK_FILE)
+        if created:
+            _remove_if_empty(root)
+
+
+def _remove_if_empty(root: Path) -> None:
+    try:
+        root.rmdir()
+    except OSError:
+        pass
+
+
+def holds_lock(root: str | Path) -> bool:
+    """Whether this process holds ``root`` (:func:`lock_folder`)."""
+    return str(Path(root).resolve()) in _held
+
+
+# --------------------------------------------------------------------------------------------
 # The folder
 
 
@@ -107,7 +234,7 @@ class FolderMessages:
     """How a kind of run words its refusals (``str.format`` templates).
 
     Fields available: ``root``, ``label``, ``manifest`` (the file's name), ``path`` (the
-    manifest's path), ``format``, ``kind``, ``field``, ``old``, ``new``, ``more`` (``"; +2 more"``
+    manifest's path), ``format``, ``key`` (the manifest field naming it), ``kind``, ``field``, ``old``, ``new``, ``more`` (``"; +2 more"``
     or empty).
     """
 
@@ -115,7 +242,7 @@ class FolderMessages:
     kind: str = "conbots run"
     not_a_directory: str = "{label} {root}: exists and is not a directory"
     not_ours: str = "{label} {root}: exists, is not empty and has no {manifest}; choose another --out or use --force"
-    foreign_manifest: str = "{path}: not a {kind} manifest (field 'format' is not {format!r})"
+    foreign_manifest: str = "{path}: not a {kind} manifest (field '{key}' is not {format!r})"
     different: str = "{root} was created with a different config (field {field}: {old} vs {new}{more}); use --force to start over"
     needs_resume: str = "{root}: holds a run; pass --resume to continue it or --force to start over"
     not_found: str = "{label} {root}: not found"
@@ -127,7 +254,8 @@ class RunFolder:
 
     ``format``: the manifest's ``format`` field; ``owned``: the entries (files or folders, relative
     to ``root``) the run writes, which ``--force`` removes; ``required``: manifest fields that must
-    be mappings for the manifest to count as this kind's (e.g. ``("config",)``).
+    be mappings for the manifest to count as this kind's (e.g. ``("config",)``); ``format_key``:
+    the manifest field that holds ``format`` (``kind`` in a record-import folder's manifest).
     """
 
     def __init__(
@@ -139,6 +267,7 @@ class RunFolder:
         manifest_file: str = MANIFEST_FILE,
         messages: FolderMessages | None = None,
         required: Sequence[str] = (),
+        format_key: str = "format",
     ) -> None:
         self.root = Path(root)
         self.format = format
@@ -146,6 +275,7 @@ class RunFolder:
         self.owned = tuple(dict.fromkeys([*owned, manifest_file]))
         self.messages = messages or FolderMessages()
         self.required = tuple(required)
+        self.format_key = format_key
 
     # paths ------------------------------------------------------------------------------------
     @property
@@ -159,7 +289,7 @@ class RunFolder:
     def _error(self, template: str, **fields: Any) -> ConbotsError:
         m = self.messages
         values = {"root": self.root, "label": m.label, "kind": m.kind, "manifest": self.manifest_file,
-                  "path": self.manifest_path, "format": self.format, **fields}
+                  "path": self.manifest_path, "format": self.format, "key": self.format_key, **fields}
         return ConbotsError(template.format(**values))
 
     # manifest ---------------------------------------------------------------------------------
@@ -170,7 +300,7 @@ class RunFolder:
         if not path.exists():
             return None
         manifest = read_json_file(path, hint="; use --force to start over")
-        ours = isinstance(manifest, dict) and manifest.get("format") == self.format
+        ours = isinstance(manifest, dict) and manifest.get(self.format_key) == self.format
         if not ours or any(not isinstance(manifest.get(name), dict) for name in self.required):
             raise self._error(self.messages.foreign_manifest)
         return manifest
@@ -246,7 +376,7 @@ class RunFolder:
         elif root.is_dir():
             previous = self.read_manifest()
             if previous is None:
-                blocked = self.holds_owned_files() if only_owned_block else any(root.iterdir())
+                blocked = self.holds_owned_files() if only_owned_block else any(entry.name != LOCK_FILE for entry in root.iterdir())
                 if blocked:
                     raise self._error(self.messages.not_ours)
             else:
@@ -254,15 +384,26 @@ class RunFolder:
                     raise self._error(self.messages.needs_resume)
                 self.refuse_different(compare(previous, manifest))
                 written.update({name: previous[name] for name in carry if name in previous})
-        root.mkdir(parents=True, exist_ok=True)
+        try:
+            root.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise self._error("{label} {root}: could not create ({reason})", reason=exc.strerror or exc) from None
         self.write_manifest(written)
         return written, previous
 
     @contextlib.contextmanager
     def lock(self) -> Iterator[RunFolder]:
-        """Hold the folder for one writer while the block runs (a no-op until issue 13 adds an
-        exclusive ``fcntl.flock`` on ``root/.lock`` here)."""
-        yield self
+        """Hold the folder for one writer while the block runs (:func:`lock_folder`: an exclusive
+        ``fcntl.flock`` on ``root/.lock``; a second writer gets one line naming this PID).
+
+        Once held, the folder's kind is checked before the block writes anything: a manifest of
+        another kind of run is refused (:meth:`read_manifest`), and the lock file is removed again,
+        so the refused folder is left as it was. A command gains both with one ``with`` line."""
+        if self.root.exists() and not self.root.is_dir():
+            raise self._error(self.messages.not_a_directory)
+        with lock_folder(self.root, self.messages.label):
+            self.read_manifest()
+            yield self
 
     # stage stamps -----------------------------------------------------------------------------
     def stamp_path(self, stage: str) -> Path:
@@ -308,12 +449,15 @@ class RunFolder:
 __all__ = [
     "Difference",
     "FolderMessages",
+    "LOCK_FILE",
     "MANIFEST_FILE",
     "RunFolder",
     "differences",
     "digest",
     "flatten",
+    "holds_lock",
     "identity",
+    "lock_folder",
     "now_iso",
     "shown",
     "write_json_strict",
