@@ -1,0 +1,335 @@
+"""Batched SB3-default A2C: N learners with stacked weights, one ``torch.baddbmm`` per layer.
+
+The math is stable-baselines3's ``A2C("MlpPolicy", env)`` (:mod:`conbots_cli.learners.a2c`) with
+n_envs = 1 per learner, written over a leading learner axis:
+
+* **Networks.** Per learner, separate 6 → 64 → 64 tanh MLPs for the policy and the value
+  (``mlp_extractor.policy_net`` / ``value_net``), heads ``action_net`` (64 → 2) and ``value_net``
+  (64 → 1), a state-independent ``log_std`` (2,). Parameter ``name`` of SB3's policy is the
+  stacked tensor ``(N, *shape)``; a layer is ``baddbmm(b (N, 1, out), x (N, B, in), Wᵀ (N, in, out))``.
+* **Initial weights.** Built by SB3 itself: an ``ActorCriticPolicy`` constructed exactly as
+  ``A2C`` constructs it, under the learner's ``init`` seed (orthogonal init, gains √2 / 0.01 / 1),
+  then stacked. Unit 0 is byte-identical to the SB3 engine's (tested).
+* **Rollouts.** ``n_steps`` steps; actions ``noise · std + mean`` (SB3's ``torch.normal``), clipped
+  to [−2, 2] for the board, stored unclipped; at a truncation the reward gets
+  ``γ · V(final observation)`` (SB3's timeout bootstrap); returns and advantages by SB3's
+  ``compute_returns_and_advantage`` in numpy float32 (γ 0.99, λ 1).
+* **Update** (one per rollout): SB3's ``A2C.train`` loss per learner, ``policy_loss + ent_coef ·
+  entropy_loss + vf_coef · value_loss``; the gradient norm clipped to ``max_grad_norm`` per learner
+  (over that learner's parameters only); RMSprop (α 0.99, ε ``rms_prop_eps``) as torch's
+  single-tensor implementation, element by element.
+
+Random streams: learner n draws everything from its own unit seed ``torch_seeds[n]``: the unit's
+action noise ``(steps, 2)`` from a ``torch.Generator`` seeded with it, drawn through torch's serial
+normal kernel (a strided buffer), which gives the very numbers SB3's per-step ``torch.normal``
+draws from the reseeded global generator; the rollout buffer's shuffle from
+``numpy.random.RandomState(seed).permutation`` (SB3's ``np.random.permutation`` after
+``np.random.seed``). Nothing is drawn from a shared stream, so a learner's numbers do not depend on
+the other learners (and CPU ``baddbmm`` computes each learner's matrix product independently of
+the batch: tested bitwise, 1 learner vs 5).
+
+Differences from SB3, float-level only: the matrix products go through ``baddbmm`` instead of
+``addmm`` (torch picks another kernel for tiny products, which can differ in the last bit), the
+gradient norm and the value loss reduce over a learner's row instead of a flat tensor. The tests
+bound them (losses, gradients, one update, a whole unit).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import torch
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from conbots_cli.board import physics
+from conbots_cli.errors import ConbotsError
+from conbots_cli.learners.a2c import OPTIMIZER_PREFIX, POLICY_PREFIX, A2CConfig
+from conbots_cli.learners.population import Board, PopulationProgress
+from conbots_cli.learners.protocol import LearnerState
+from conbots_cli.learners.seeds import seeded_generators
+from conbots_cli.runtime.jsonsafe import json_ready
+
+RMSPROP_ALPHA = 0.99
+"""SB3 A2C's RMSprop α (fixed by SB3)."""
+LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
+_HIDDEN = {
+    "policy": re.compile(r"^mlp_extractor\.policy_net\.(\d+)\.weight$"),
+    "value": re.compile(r"^mlp_extractor\.value_net\.(\d+)\.weight$"),
+}
+OBSERVATION_SPACE = spaces.Box(0.0, 1.0, shape=(6,), dtype=np.float32)
+ACTION_SPACE = spaces.Box(-physics.ACTION_LIMIT, physics.ACTION_LIMIT, shape=(2,), dtype=np.float32)
+
+
+def initial_policy(params: A2CConfig, seed: int) -> Any:
+    """SB3's ``ActorCriticPolicy`` as ``A2C("MlpPolicy", env, **params)`` builds it, its weights
+    drawn from ``seed`` (the same draws as :func:`conbots_cli.learners.a2c.build_model`)."""
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    kwargs: dict[str, Any] = {}
+    if params.use_rms_prop:
+        kwargs = {"optimizer_class": torch.optim.RMSprop, "optimizer_kwargs": {"alpha": RMSPROP_ALPHA, "eps": params.rms_prop_eps, "weight_decay": 0}}
+    with seeded_generators(seed):
+        return ActorCriticPolicy(OBSERVATION_SPACE, ACTION_SPACE, lambda _: params.learning_rate, use_sde=False, **kwargs)
+
+
+def unit_noise(seed: int, steps: int) -> torch.Tensor:
+    """The standard-normal action noise ``(steps, 2)`` float32 of one learner's unit: what SB3's
+    per-step ``torch.normal`` draws after ``torch.manual_seed(seed)`` (module docstring)."""
+    generator = torch.Generator().manual_seed(int(seed))
+    strided = torch.empty(steps * 2, 2)[:, 0]  # non-contiguous: torch's serial normal kernel, as for 2 numbers
+    strided.normal_(generator=generator)
+    return strided.reshape(steps, 2).contiguous()
+
+
+def returns_and_advantages(
+    rewards: NDArray[np.float32], values: NDArray[np.float32], episode_starts: NDArray[np.float32],
+    last_values: NDArray[np.float32], dones: NDArray[np.bool_], gamma: float, gae_lambda: float,
+) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+    """SB3's ``RolloutBuffer.compute_returns_and_advantage`` over buffers ``(n_steps, N)`` float32
+    (one column per learner, as SB3's one column per environment): ``(returns, advantages)``."""
+    steps = rewards.shape[0]
+    advantages = np.zeros_like(rewards)
+    last_gae_lam = 0
+    for step in reversed(range(steps)):
+        if step == steps - 1:
+            next_non_terminal = 1.0 - dones.astype(np.float32)
+            next_values = last_values
+        else:
+            next_non_terminal = 1.0 - episode_starts[step + 1]
+            next_values = values[step + 1]
+        delta = rewards[step] + gamma * next_values * next_non_terminal - values[step]
+        last_gae_lam = delta + gamma * gae_lambda * next_non_terminal * last_gae_lam
+        advantages[step] = last_gae_lam
+    return advantages + values, advantages
+
+
+class BatchedA2C:
+    """N SB3-default A2C learners trained together (module docstring): a
+    :class:`~conbots_cli.learners.population.PopulationLearners`."""
+
+    def __init__(self, params: A2CConfig, init_seeds: Sequence[int]) -> None:
+        if not params.use_rms_prop:
+            raise ConbotsError("the batched A2C engine implements RMSprop only (use_rms_prop = true); use --engine sb3")
+        if not init_seeds:
+            raise ValueError("a population needs at least one learner")
+        self.params = params
+        policies = [initial_policy(params, seed) for seed in init_seeds]
+        self.names = [name for name, _ in policies[0].named_parameters()]
+        self.param_groups = [json_ready(dict(group)) for group in policies[0].optimizer.state_dict()["param_groups"]]
+        self.weights = {
+            name: torch.stack([dict(p.named_parameters())[name].detach() for p in policies]).clone().requires_grad_(True)
+            for name in self.names
+        }
+        self.square_avg = {name: torch.zeros_like(tensor) for name, tensor in self.weights.items()}
+        self.optimizer_steps = np.zeros(len(init_seeds), dtype=np.int64)
+        self.steps = np.zeros(len(init_seeds), dtype=np.int64)
+        self.updates = np.zeros(len(init_seeds), dtype=np.int64)
+        self.layers = {part: self._layer_names(part) for part in ("policy", "value")}
+
+    def _layer_names(self, part: str) -> list[str]:
+        hidden = sorted((int(m.group(1)), name[: -len(".weight")]) for name in self.names if (m := _HIDDEN[part].match(name)))
+        return [name for _, name in hidden] + ["action_net" if part == "policy" else "value_net"]
+
+    @property
+    def count(self) -> int:
+        return int(self.steps.shape[0])
+
+    # -- forward passes ------------------------------------------------------------------------
+
+    def _mlp(self, x: torch.Tensor, part: str) -> torch.Tensor:
+        """The policy's (``part`` "policy": action means) or value's network on ``x`` ``(N, B, 6)``
+        → ``(N, B, out)``: tanh after every layer but the last."""
+        layers = self.layers[part]
+        for index, name in enumerate(layers):
+            w, b = self.weights[name + ".weight"], self.weights[name + ".bias"]
+            x = torch.baddbmm(b.unsqueeze(1), x, w.transpose(1, 2))
+            if index < len(layers) - 1:
+                x = torch.tanh(x)
+        return x
+
+    def _std(self, mean: torch.Tensor) -> torch.Tensor:
+        """SB3's ``ones_like(mean) · exp(log_std)`` ``(N, B, 2)``."""
+        return torch.ones_like(mean) * self.weights["log_std"].exp().unsqueeze(1)
+
+    def values(self, observations: NDArray[np.float32]) -> torch.Tensor:
+        """V of observations ``(N, 6)`` → ``(N,)`` float32, without gradients."""
+        with torch.no_grad():
+            return self._mlp(torch.from_numpy(np.ascontiguousarray(observations)).unsqueeze(1), "value")[:, 0, 0]
+
+    # -- one unit ------------------------------------------------------------------------------
+
+    def train_unit(
+        self, board: Board, steps: int, torch_seeds: Sequence[int], env_seeds: Sequence[int],
+        progress: PopulationProgress | None = None,
+    ) -> int:
+        """One game unit for every learner (:meth:`PopulationLearners.train_unit`): ``ceil(steps /
+        n_steps)`` rollouts of ``n_steps`` steps, one update after each. Returns the steps trained."""
+        count, n_steps = self.count, self.params.n_steps
+        if len(torch_seeds) != count or len(env_seeds) != count:
+            raise ValueError(f"{len(torch_seeds)} torch and {len(env_seeds)} env seeds for {count} learners")
+        rollouts = -(-int(steps) // n_steps)
+        total = rollouts * n_steps
+        noise = torch.stack([unit_noise(seed, total) for seed in torch_seeds], dim=1)  # (total, N, 2)
+        shufflers = [np.random.RandomState(int(seed)) for seed in torch_seeds]
+        observations = board.reset(env_seeds)
+        starts = np.ones(count, dtype=bool)
+        done = 0
+        for _ in range(rollouts):
+            buffer, observations, starts, dones = self._collect(board, observations, starts, noise[done : done + n_steps], done, progress)
+            done += n_steps
+            last_values = self.values(observations).numpy()
+            returns, advantages = returns_and_advantages(
+                buffer["rewards"], buffer["values"], buffer["episode_starts"], last_values, dones,
+                self.params.gamma, self.params.gae_lambda,
+            )
+            order = np.stack([shuffler.permutation(n_steps) for shuffler in shufflers])  # (N, n_steps)
+            self.update(
+                _take(buffer["observations"], order), _take(buffer["actions"], order),
+                _take(advantages, order), _take(returns, order),
+            )
+        self.steps += total
+        return total
+
+    def _collect(
+        self, board: Board, observations: NDArray[np.float32], starts: NDArray[np.bool_], noise: torch.Tensor,
+        done: int, progress: PopulationProgress | None,
+    ) -> tuple[dict[str, NDArray[Any]], NDArray[np.float32], NDArray[np.bool_], NDArray[np.bool_]]:
+        """One rollout of ``len(noise)`` steps (SB3's ``collect_rollouts``): the buffers
+        ``(n_steps, N, …)`` float32, the next observations, episode starts and last dones."""
+        n_steps, count = noise.shape[0], self.count
+        buffer = {
+            "observations": np.zeros((n_steps, count, 6), dtype=np.float32),
+            "actions": np.zeros((n_steps, count, 2), dtype=np.float32),
+            "rewards": np.zeros((n_steps, count), dtype=np.float32),
+            "episode_starts": np.zeros((n_steps, count), dtype=np.float32),
+            "values": np.zeros((n_steps, count), dtype=np.float32),
+        }
+        dones = np.zeros(count, dtype=bool)
+        for t in range(n_steps):
+            with torch.no_grad():
+                x = torch.from_numpy(observations).unsqueeze(1)
+                mean = self._mlp(x, "policy")
+                values = self._mlp(x, "value")[:, 0, 0]
+                actions = (noise[t].unsqueeze(1) * self._std(mean) + mean)[:, 0, :].numpy()
+            new_observations, reward, terminated, truncated, final = board.step(np.clip(actions, ACTION_SPACE.low, ACTION_SPACE.high))
+            rewards = reward.astype(np.float32)
+            bootstrap = truncated & ~terminated
+            if bootstrap.any():  # SB3's timeout bootstrap: reward += gamma * V(terminal observation)
+                with torch.no_grad():
+                    boosted = torch.from_numpy(rewards) + self.params.gamma * self.values(final)
+                rewards = np.where(bootstrap, boosted.numpy(), rewards)
+            buffer["observations"][t] = observations
+            buffer["actions"][t] = actions
+            buffer["rewards"][t] = rewards
+            buffer["episode_starts"][t] = starts
+            buffer["values"][t] = values.numpy()
+            observations = np.asarray(new_observations, dtype=np.float32)
+            dones = np.asarray(terminated, dtype=bool) | np.asarray(truncated, dtype=bool)
+            starts = dones
+            if progress is not None:
+                progress(done + t + 1)
+        return buffer, observations, starts, dones
+
+    # -- the update ----------------------------------------------------------------------------
+
+    def losses(
+        self, observations: torch.Tensor, actions: torch.Tensor, advantages: torch.Tensor, returns: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
+        """SB3's ``A2C.train`` losses per learner ``(N,)`` (``loss``, ``policy_loss``,
+        ``value_loss``, ``entropy_loss``) on a batch: observations ``(N, B, 6)``, actions
+        ``(N, B, 2)``, advantages and returns ``(N, B)``; with gradients."""
+        params = self.params
+        mean = self._mlp(observations, "policy")
+        values = self._mlp(observations, "value")[..., 0]
+        std = self._std(mean)
+        var = std**2
+        log_prob = (-((actions - mean) ** 2) / (2 * var) - std.log() - LOG_SQRT_2PI).sum(dim=-1)
+        if params.normalize_advantage:
+            advantages = (advantages - advantages.mean(dim=1, keepdim=True)) / (advantages.std(dim=1, keepdim=True) + 1e-8)
+        policy_loss = -(advantages * log_prob).mean(dim=1)
+        value_loss = ((returns - values) ** 2).mean(dim=1)
+        entropy = (0.5 + 0.5 * math.log(2 * math.pi) + torch.log(std)).sum(dim=-1)
+        entropy_loss = -entropy.mean(dim=1)
+        loss = policy_loss + params.vf_coef * value_loss
+        if params.ent_coef:
+            loss = loss + params.ent_coef * entropy_loss
+        return {"loss": loss, "policy_loss": policy_loss, "value_loss": value_loss, "entropy_loss": entropy_loss}
+
+    def gradients(self, batch: Sequence[torch.Tensor]) -> list[torch.Tensor]:
+        """The gradients of every learner's loss on ``batch`` (as :meth:`losses`), clipped to
+        ``max_grad_norm`` per learner as ``clip_grad_norm_`` clips a policy's; in :attr:`names`
+        order, each ``(N, *shape)``."""
+        loss = self.losses(*batch)["loss"]
+        leaves = [self.weights[name] for name in self.names]
+        grads = list(torch.autograd.grad(loss.sum(), leaves))
+        count = self.count
+        norms = torch.stack([torch.linalg.vector_norm(g.reshape(count, -1), 2, dim=1) for g in grads], dim=1)
+        total = torch.linalg.vector_norm(norms, 2, dim=1)
+        coef = torch.clamp(self.params.max_grad_norm / (total + 1e-6), max=1.0)
+        return [g * coef.view(count, *([1] * (g.dim() - 1))) for g in grads]
+
+    def update(self, observations: NDArray[np.float32], actions: NDArray[np.float32], advantages: NDArray[np.float32], returns: NDArray[np.float32]) -> None:
+        """One A2C update of every learner on its (shuffled) rollout: arrays ``(N, B, …)``."""
+        batch = [torch.from_numpy(np.ascontiguousarray(a)) for a in (observations, actions, advantages, returns)]
+        grads = self.gradients(batch)
+        lr, eps = float(self.params.learning_rate), float(self.params.rms_prop_eps)
+        with torch.no_grad():
+            for name, grad in zip(self.names, grads):
+                square_avg = self.square_avg[name]
+                square_avg.mul_(RMSPROP_ALPHA).addcmul_(grad, grad, value=1 - RMSPROP_ALPHA)
+                self.weights[name].addcdiv_(grad, square_avg.sqrt().add_(eps), value=-lr)
+        self.optimizer_steps += 1
+        self.updates += 1
+
+    # -- state ---------------------------------------------------------------------------------
+
+    def state(self, index: int) -> LearnerState:
+        """Learner ``index``'s state in the SB3 A2C snapshot tensors (:mod:`conbots_cli.learners.a2c`)."""
+        tensors: dict[str, Any] = {POLICY_PREFIX + name: self.weights[name][index].detach().clone().contiguous() for name in self.names}
+        steps = int(self.optimizer_steps[index])
+        if steps:
+            for position, name in enumerate(self.names):
+                tensors[f"{OPTIMIZER_PREFIX}{position}.step"] = torch.tensor(float(steps), dtype=torch.float32)
+                tensors[f"{OPTIMIZER_PREFIX}{position}.square_avg"] = self.square_avg[name][index].clone().contiguous()
+        card = {
+            "steps": int(self.steps[index]),
+            "updates": int(self.updates[index]),
+            "optimizer": {"class": "RMSprop", "param_groups": [dict(group) for group in self.param_groups]},
+        }
+        return LearnerState(tensors, card)
+
+    def load_state(self, index: int, state: LearnerState, where: str) -> None:
+        """Restore learner ``index`` from an A2C snapshot's state (either engine's)."""
+        policy = {name[len(POLICY_PREFIX):]: value for name, value in state.tensors.items() if name.startswith(POLICY_PREFIX)}
+        if sorted(policy) != sorted(self.names):
+            raise ConbotsError(f"{where}: does not fit the run's policy network (tensors {', '.join(sorted(policy)[:3])}…)")
+        info = state.card.get("optimizer") or {}
+        if info.get("class") != "RMSprop":
+            raise ConbotsError(f"{where}: optimizer {info.get('class')!r}, but the run's config builds RMSprop")
+        with torch.no_grad():
+            for position, name in enumerate(self.names):
+                value = torch.as_tensor(policy[name])
+                if tuple(value.shape) != tuple(self.weights[name].shape[1:]):
+                    raise ConbotsError(f"{where}: tensor {name} has shape {tuple(value.shape)}, expected {tuple(self.weights[name].shape[1:])}")
+                self.weights[name][index] = value
+                square = state.tensors.get(f"{OPTIMIZER_PREFIX}{position}.square_avg")
+                self.square_avg[name][index] = 0.0 if square is None else torch.as_tensor(square)
+        step = state.tensors.get(f"{OPTIMIZER_PREFIX}0.step")
+        self.optimizer_steps[index] = 0 if step is None else int(float(step))
+        self.steps[index] = int(state.card.get("steps", 0))
+        self.updates[index] = int(state.card.get("updates", 0))
+
+
+def _take(array: NDArray[Any], order: NDArray[np.int64]) -> NDArray[Any]:
+    """Rows of a buffer ``(n_steps, N, …)`` in each learner's order ``(N, n_steps)`` → ``(N, n_steps, …)``."""
+    swapped = np.swapaxes(array, 0, 1)
+    index = order.reshape(order.shape + (1,) * (swapped.ndim - 2))
+    return np.take_along_axis(swapped, index, axis=1)
+
+
+__all__ = ["BatchedA2C", "initial_policy", "returns_and_advantages", "unit_noise"]
