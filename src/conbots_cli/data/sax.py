@@ -68,16 +68,98 @@ class ArchivedExpertDataset:
         self.state = state
 
 
-def _allowed_globals() -> dict[tuple[str, str], Any]:
+MAX_ARRAY_BYTES = 64 * 1024 * 1024
+"""The most array bytes one expert-dataset pickle may build in total (the published ones: ≈ 4 MB)."""
+ARRAY_KINDS = "biuf"
+"""dtype kinds an archived array may have (bool, integers, floats): no objects, no void blobs."""
+
+
+class _ArraySource:
+    """What ``numpy.ndarray`` resolves to in an archive pickle: an argument of ``_reconstruct``,
+    never called (calling it would build an array of any shape from uninitialised memory)."""
+
+    def __init__(self, origin: str) -> None:
+        self.origin = origin
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        raise ConbotsError(
+            f"archive {self.origin}: pickle calls numpy.ndarray({', '.join(map(repr, args)):.60}) itself (uninitialised memory), refused; "
+            "only arrays rebuilt from bytes inside the pickle are admitted"
+        )
+
+
+class _BoundedArray(np.ndarray):
+    """The array ``_reconstruct`` starts; its ``__setstate__`` (the pickle's BUILD) fills it only
+    from a ``bytes`` payload of exactly the array's size, charged to the unpickler's budget."""
+
+    budget: _Budget
+
+    def __setstate__(self, state: Any) -> None:
+        self.budget.charge(state)
+        super().__setstate__(state)
+
+
+class _Budget:
+    """The bytes an unpickler has let arrays build so far (bound :data:`MAX_ARRAY_BYTES`)."""
+
+    def __init__(self, origin: str, limit: int | None = None) -> None:
+        self.origin, self.used = origin, 0
+        self.limit = MAX_ARRAY_BYTES if limit is None else limit
+
+    def refuse(self, what: str) -> ConbotsError:
+        return ConbotsError(f"archive {self.origin}: pickle {what}, refused")
+
+    def check_dtype(self, dtype: Any) -> np.dtype:
+        if not isinstance(dtype, np.dtype) or dtype.kind not in ARRAY_KINDS or dtype.fields is not None or dtype.subdtype is not None:
+            raise self.refuse(f"builds an array of dtype {dtype!r} (expected bool, integer or float)")
+        return dtype
+
+    def charge(self, state: Any) -> None:
+        """Admit an ndarray state ``(version, shape, dtype, fortran, raw bytes)`` or refuse it."""
+        if not (isinstance(state, tuple) and len(state) == 5 and isinstance(state[1], tuple)):
+            raise self.refuse("fills an array from something other than (version, shape, dtype, order, bytes)")
+        _, shape, dtype, _, raw = state
+        dtype = self.check_dtype(dtype)
+        if not all(isinstance(n, int) and n >= 0 for n in shape):
+            raise self.refuse(f"gives an array the shape {shape!r:.60}")
+        size = int(np.prod(shape, dtype=object)) * dtype.itemsize
+        if not isinstance(raw, bytes) or len(raw) != size:
+            raise self.refuse(f"fills an array of {size} bytes from {type(raw).__name__} data of another length")
+        self.used += size
+        if self.used > self.limit:
+            raise self.refuse(f"builds more than {self.limit} bytes of arrays")
+
+
+def _allowed_globals(origin: str, budget: _Budget) -> dict[tuple[str, str], Any]:
+    """The globals an archive pickle may name: array *reconstruction* (``_reconstruct`` of an
+    empty array filled by its BUILD state, bounded by ``budget``), dtypes and scalars of the admitted
+    kinds, and the stand-in dataset class. ``numpy.ndarray`` is only an argument (:class:`_ArraySource`)."""
     multiarray = _numpy_multiarray()
+    source = _ArraySource(origin)
+    bounded = type("_BoundedArray", (_BoundedArray,), {"budget": budget})
+
+    def reconstruct(subtype: Any, shape: Any, order: Any) -> np.ndarray:
+        if subtype is not source or shape != (0,):
+            raise budget.refuse(f"calls _reconstruct({subtype!r:.40}, {shape!r:.40}) (numpy pickles an empty (0,) ndarray)")
+        return multiarray._reconstruct(bounded, (0,), order)
+
+    def dtype(*args: Any) -> np.dtype:
+        return budget.check_dtype(np.dtype(*args))
+
+    def scalar(kind: Any, *data: Any) -> Any:
+        kind = budget.check_dtype(kind)
+        if len(data) != 1 or not isinstance(data[0], bytes) or len(data[0]) != kind.itemsize:
+            raise budget.refuse("builds a scalar from something other than its bytes")
+        return multiarray.scalar(kind, data[0])
+
     allowed: dict[tuple[str, str], Any] = {
-        ("numpy", "ndarray"): np.ndarray,
-        ("numpy", "dtype"): np.dtype,
+        ("numpy", "ndarray"): source,
+        ("numpy", "dtype"): dtype,
         ("stable_baselines.gail.dataset.dataset", "ExpertDataset"): ArchivedExpertDataset,
     }
     for module in ("numpy.core.multiarray", "numpy._core.multiarray"):
-        allowed[(module, "_reconstruct")] = multiarray._reconstruct
-        allowed[(module, "scalar")] = multiarray.scalar
+        allowed[(module, "_reconstruct")] = reconstruct
+        allowed[(module, "scalar")] = scalar
     return allowed
 
 
@@ -87,13 +169,17 @@ class RestrictedUnpickler(pickle.Unpickler):
     ``find_class`` is the single path by which a pickle reaches a Python object by name (opcodes
     GLOBAL, STACK_GLOBAL, INST, OBJ); everything not in the list raises :class:`ConbotsError`
     ``"archive X: pickle refers to module.name, refused"`` before it is imported or called.
-    Persistent ids are refused by the base class (no ``persistent_load``).
+    Persistent ids are refused by the base class (no ``persistent_load``). The numpy names it admits
+    are guarded stand-ins (:func:`_allowed_globals`): an array can only be rebuilt the way numpy
+    pickles one — an empty ``(0,)`` array filled from ``bytes`` of exactly its size carried in the
+    pickle — with bool/integer/float dtypes and at most :data:`MAX_ARRAY_BYTES` in total; a
+    ``numpy.ndarray(shape)`` call (an array of uninitialised memory of any size) is refused.
     """
 
     def __init__(self, data: bytes, origin: str) -> None:
         super().__init__(io.BytesIO(data))
         self.origin = origin
-        self._allowed = _allowed_globals()
+        self._allowed = _allowed_globals(origin, _Budget(origin))
 
     def find_class(self, module: str, name: str) -> Any:
         try:
@@ -198,7 +284,7 @@ def _array(state: dict[str, Any], key: str, path: Path) -> NDArray[Any]:
         raise ConbotsError(f"archive {path}: expert dataset has no {key!r} array")
     if value.dtype.kind not in "biuf":
         raise ConbotsError(f"archive {path}: expert dataset {key!r} has dtype {value.dtype}, expected numbers")
-    return value
+    return np.asarray(value)
 
 
 def load_archive_expert_dataset(path: str | Path, modality: str | None = None) -> ExpertDataset:
