@@ -14,6 +14,7 @@ from rich.console import Console
 from rich.markup import escape
 
 from conbots_cli import __version__
+from conbots_cli.cli.progress import set_quiet
 from conbots_cli.errors import ConbotsError
 
 app = typer.Typer(
@@ -45,8 +46,12 @@ def _root(
     version: bool = typer.Option(
         False, "--version", callback=_version_callback, is_eager=True, help="Print the version and exit."
     ),
+    quiet: bool = typer.Option(
+        False, "--quiet", "-q", help="No progress output (bars, plain progress lines, stage headers); results and errors still print."
+    ),
 ) -> None:
     """Virtual AI teachers of fine motor skills."""
+    set_quiet(quiet)
 
 
 # Each module registers its commands on `app`; the list is explicit so a missing module is an error.
@@ -59,8 +64,10 @@ from conbots_cli.cli import report as _report  # noqa: E402
 from conbots_cli.cli import reproduce as _reproduce  # noqa: E402
 from conbots_cli.cli import robustness as _robustness  # noqa: E402
 from conbots_cli.cli import algos as _algos  # noqa: E402
+from conbots_cli.cli import play as _play  # noqa: E402
+from conbots_cli.cli import replay as _replay  # noqa: E402
 
-for _module in (_tasks, _record_import, _train_teacher, _train_learner, _evaluate, _report, _reproduce, _robustness, _algos):
+for _module in (_tasks, _record_import, _train_teacher, _train_learner, _evaluate, _report, _reproduce, _robustness, _algos, _play, _replay):
     _module.register(app)
 
 

@@ -19,10 +19,11 @@ from typing import Any
 import typer
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from conbots_cli.errors import ConbotsError
+from conbots_cli.cli.progress import progress_display
 
 # The recordings, the simulator and the archive import load scipy (about 0.5 s): imported in the
 # commands that use them, so `conbots --help` and the other commands start fast.
@@ -109,7 +110,7 @@ def record_import(
         if modality is not None:
             raise ConbotsError("--modality: recordings carry a modality column; the option is for --format sax")
         cal = Calibration.from_file(calibration) if calibration is not None else Calibration.identity()
-        with Progress(
+        with progress_display(
             TextColumn("[progress.description]{task.description}"),
             BarColumn(),
             MofNCompleteColumn(),

@@ -19,6 +19,7 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from conbots_cli.cli.options import task_option_flag, task_option_overrides
+from conbots_cli.cli.progress import PlainProgress, progress_display
 
 console = Console(highlight=False)
 STAGE_COUNT = 6  # len(conbots_cli.experiments.reproduce.STAGES); that module imports torch, so it loads lazily
@@ -28,7 +29,7 @@ class RichUI:
     """The pipeline's callbacks (:class:`conbots_cli.experiments.reproduce.PipelineUI`): one line per stage,
     a progress bar for its measurable part."""
 
-    def __init__(self, display: Progress) -> None:
+    def __init__(self, display: Progress | PlainProgress) -> None:
         self.display = display
         self.bar: TaskID | None = None
 
@@ -86,7 +87,7 @@ def register(app: typer.Typer) -> None:
         pipeline = load_config(preset, config, recordings=recordings, archive=archive, overrides={**task_option_overrides(task_option), **({"learners.algo": algo} if algo else {})})
         console.print(f"[bold]conbots reproduce[/] {escape(pipeline.name)} → {escape(str(out))} ({workers} workers)")
         start = time.perf_counter()
-        progress = Progress(
+        progress = progress_display(
             TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn(),
             TextColumn("{task.fields[info]}"), console=console, transient=False,
         )

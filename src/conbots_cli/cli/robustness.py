@@ -15,13 +15,14 @@ from typing import TYPE_CHECKING, Any
 import typer
 from rich import box
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
 from conbots_cli.cli.options import task_option_flag, task_option_overrides
 from conbots_cli.runtime.config import build_config
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.executors import EXECUTORS, make_executor
+from conbots_cli.cli.progress import progress_display
 
 if TYPE_CHECKING:
     from conbots_cli.experiments.robustness import Cell
@@ -123,7 +124,7 @@ def register(app: typer.Typer) -> None:
                 **task_option_overrides(task_option),
             },
         )
-        progress = Progress(
+        progress = progress_display(
             TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn(),
             console=console, transient=False,
         )

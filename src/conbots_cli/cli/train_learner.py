@@ -17,11 +17,13 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from conbots_cli.cli.options import task_option_flag, task_option_overrides
+from conbots_cli.cli.progress import PlainProgress, progress_display
 from conbots_cli.runtime.config import build_config
 from conbots_cli.learners.chains import ChainWork
 from conbots_cli.learners.config import LearnerRunConfig
 from conbots_cli.learners.training import train_run
 from conbots_cli.runtime.executors import Event
+from conbots_cli.runtime.runs import RunLayout, run_folder
 
 console = Console(highlight=False, soft_wrap=True)
 
@@ -29,7 +31,7 @@ console = Console(highlight=False, soft_wrap=True)
 class TrainingProgress:
     """Rich progress bars: learners (chains) done, game units done, and one bar per running unit."""
 
-    def __init__(self, progress: Progress) -> None:
+    def __init__(self, progress: Progress | PlainProgress) -> None:
         self.progress = progress
         self.chains: TaskID | None = None
         self.units: TaskID | None = None
@@ -64,9 +66,9 @@ class TrainingProgress:
                 self.progress.advance(self.chains)
 
 
-def make_progress() -> Progress:
-    """The progress display shared by the learner commands."""
-    return Progress(
+def make_progress() -> Progress | PlainProgress:
+    """The progress display shared by the learner commands (plain lines when not on a terminal)."""
+    return progress_display(
         TextColumn("{task.description}"),
         BarColumn(),
         MofNCompleteColumn(),
@@ -86,6 +88,7 @@ def register(app: typer.Typer) -> None:
         config: Path | None = typer.Option(None, "--config", help="Run config file (TOML, YAML or JSON); flags override it."),
         teacher: str | None = typer.Option(None, "--teacher", help="oracle (default), a teacher archive .zip or a teacher directory."),
         algo: str | None = typer.Option(None, "--algo", help="Learner algorithm (default a2c, the paper's); `conbots algos` lists them."),
+        engine: str | None = typer.Option(None, "--engine", help="batched (all learners of a worker in one batched step), sb3 (one by one) or auto (default: batched when the algorithm has it; a resumed run keeps its engine)."),
         modality: str | None = typer.Option(None, "--modality", help="Coupling modality HH, LL, HL or LH (default LH)."),
         learners: int | None = typer.Option(None, "--learners", help="Learners (seeds) per condition (default 10)."),
         units: int | None = typer.Option(None, "--units", help="Game units (default 7)."),
@@ -107,6 +110,7 @@ def register(app: typer.Typer) -> None:
             **{
                 "teacher": teacher,
                 "algo": algo,
+                "engine": engine,
                 "env.coupling.modality": modality,
                 "learners": learners,
                 "units": units,
@@ -128,7 +132,8 @@ def register(app: typer.Typer) -> None:
             progress.start()
 
         try:
-            summary = train_run(out, run_config, workers=workers, force=force, on_event=display, on_plan=on_plan)
+            with run_folder(RunLayout(out)).lock():  # one writer per run folder; another kind refused first
+                summary = train_run(out, run_config, workers=workers, force=force, on_event=display, on_plan=on_plan)
         finally:
             progress.stop()
         for note in summary.notes:

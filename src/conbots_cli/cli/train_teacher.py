@@ -13,7 +13,7 @@ from typing import Any
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
 from conbots_cli.board import physics
@@ -23,6 +23,7 @@ from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.config import build_config
 from conbots_cli.runtime.io import read_config_file, sha256_file, write_json_atomic
 from conbots_cli.teachers import resolve_teacher
+from conbots_cli.cli.progress import progress_display
 
 # The training loop, its config (GAIL's networks) and the quality measures import torch and SB3, and
 # the recordings import scipy: imported in the commands that need them, so `conbots --help` and the
@@ -139,7 +140,7 @@ def train_teacher_command(
         f"transitions{', synthetic' if dataset.synthetic else ''}), {run.iterations} iterations × "
         f"{run.gail.timesteps_per_iteration} steps, {run.snapshots} snapshots → {out}"
     )
-    with Progress(
+    with progress_display(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
         MofNCompleteColumn(),
