@@ -1,0 +1,104 @@
+"""``conbots play``: a person (learner mode) or a pair of people (pair mode) on the board in a
+browser; every trial written as it ends (docs/play.md).
+
+Thin: parses the flags into a :class:`~conbots_cli.play.config.PlayConfig`, calls
+:func:`conbots_cli.play.run.prepare_play` and serves it. The server's packages (the ``play``
+extra) are imported inside the command, so ``conbots --help`` starts fast and works without them.
+"""
+
+from __future__ import annotations
+
+import webbrowser
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+
+from conbots_cli.errors import ConbotsError
+
+console = Console(highlight=False)
+EXTRA_HINT = "conbots play and replay need the play extra: pip install 'conbots[play]' (starlette, uvicorn, websockets, imageio)"
+LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
+
+
+def import_play(module: str) -> Any:
+    """``conbots_cli.play.<module>``, or the one-line hint to install the ``play`` extra."""
+    import importlib
+
+    try:
+        return importlib.import_module(f"conbots_cli.play.{module}")
+    except ModuleNotFoundError as exc:
+        if exc.name and exc.name.split(".")[0] in ("starlette", "uvicorn", "websockets", "imageio", "h11", "anyio"):
+            raise ConbotsError(EXTRA_HINT) from None
+        raise
+
+
+def warn_host(host: str) -> None:
+    """The warning printed when the server listens beyond this machine."""
+    if host not in LOCAL_HOSTS:
+        console.print(f"[bold yellow]warning:[/] serving on {escape(host)}: anyone on that network who has the URL "
+                      "(its token) can open the session; use --host only on a lab network you trust")
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``play`` to ``app``."""
+
+    @app.command("play")
+    def play(
+        out: Path = typer.Option(..., "--out", help="Play folder of the study (created; later sessions add to it)."),
+        participant: str = typer.Option(..., "--participant", help="Pseudonymous code of the learner (never a name)."),
+        mode: str = typer.Option(None, "--mode", help="learner (a person beside a conbots teacher) or pair (two people). Default learner."),
+        teacher_participant: str = typer.Option(None, "--teacher-participant", help="pair mode: code of the person playing the teacher."),
+        teacher: str = typer.Option(None, "--teacher", help="learner mode: oracle (default), an archive .zip or a teacher folder."),
+        modality: str = typer.Option(None, "--modality", help="HH, LL, HL or LH (default LH; first letter: stiffness on the teacher)."),
+        condition: str = typer.Option(None, "--condition", help="learner mode: connected (default) or alone (between participants)."),
+        task: str = typer.Option(None, "--task", help="Task whose episodes the target follows (default fc; any task plugin)."),
+        units: int = typer.Option(None, "--units", help="learner mode: game units of practice (default 3)."),
+        trials: int = typer.Option(None, "--trials", help="Practice trials per unit (pair mode: in all; default 3)."),
+        retention: int = typer.Option(None, "--retention", help="learner mode: retention trials after each unit (default 2)."),
+        no_baseline: bool = typer.Option(False, "--no-baseline", help="learner mode: no retention trials before the first unit."),
+        step_rate: float = typer.Option(None, "--step-rate", help="Physics steps per second (default 30)."),
+        max_steps: int = typer.Option(None, "--max-steps", help="Cap on a trial's steps (default: the episode's length)."),
+        noise: str = typer.Option(None, "--noise", help="The learner's view of the target: normal (default, sd 16), uniform, uniform-redraw, none."),
+        noise_level: float = typer.Option(None, "--noise-level", help="Noise level (normal: sd; uniform: radius)."),
+        seed: int = typer.Option(None, "--seed", help="Seed of the practice episodes and their noise (default 0)."),
+        config: Path = typer.Option(None, "--config", help="TOML/YAML/JSON file with the same settings (flags win)."),
+        host: str = typer.Option("127.0.0.1", "--host", help="Address to listen on (default 127.0.0.1: this machine only)."),
+        port: int = typer.Option(8765, "--port", help="Port (0: any free port)."),
+        no_browser: bool = typer.Option(False, "--no-browser", help="Do not open a browser; print the URL(s) only."),
+        autostart: bool = typer.Option(False, "--autostart", help="Put ?autostart=1 in the URLs: trials start without a click."),
+    ) -> None:
+        """Serve the board in a browser: a person plays the learner beside a conbots teacher, or two people play a pair."""
+        from conbots_cli.play.config import PlayConfig  # pydantic only; the server's packages below
+        from conbots_cli.runtime.config import build_config
+
+        run = import_play("run")
+        settings = build_config(
+            PlayConfig, config, mode=mode, teacher=teacher, modality=modality, condition=condition, task=task,
+            units=units, trials=trials, retention=retention, baseline=False if no_baseline else None,
+            step_rate=step_rate, max_steps=max_steps, seed=seed, **{"noise.kind": noise, "noise.level": noise_level},
+        )
+        warn_host(host)
+        prepared = run.prepare_play(settings, out, participant, teacher_participant, host=host, port=port, autostart=autostart)
+        session = prepared.session
+        console.print(f"session {session.subjects.session}: {len(session.plan)} trials at {settings.step_rate:g} steps/s, "
+                      f"writing into {escape(str(out))}")
+        for role, url in prepared.urls.items():
+            console.print(f"  {role} page: {escape(url)}")
+        if not no_browser:
+            for url in prepared.urls.values():
+                webbrowser.open(url)
+        console.print("Ctrl-C stops the session (a running trial is kept, marked incomplete).")
+        interrupted = False
+        try:
+            run.serve_play(prepared)
+        except KeyboardInterrupt:
+            interrupted = True
+        complete = sum(1 for _, ok in session.ended if ok)
+        console.print(f"{'stopped' if interrupted else 'session ended'}: {complete} complete and "
+                      f"{len(session.ended) - complete} incomplete trial(s) written in {escape(str(out))}; "
+                      f"{sum(session.stats.dropped.values())} malformed or excess message(s) dropped")
+        if interrupted:
+            raise typer.Exit(130)

@@ -1,0 +1,79 @@
+"""``conbots replay``: animate a stored episode in the browser or write it as .gif/.mp4/.html.
+
+Thin: picks the source from the arguments (a run folder, a recording, or ``--teacher``), calls
+:mod:`conbots_cli.play.replay` and either writes ``--out`` or serves the page (docs/play.md).
+"""
+
+from __future__ import annotations
+
+import webbrowser
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+
+from conbots_cli.cli.play import import_play, warn_host
+from conbots_cli.errors import ConbotsError
+
+console = Console(highlight=False)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``replay`` to ``app``."""
+
+    @app.command("replay")
+    def replay(
+        source: Path = typer.Argument(None, help="Run folder (evaluated), play folder, or recording (.csv/.parquet).", show_default=False),
+        learner: int = typer.Option(None, "--learner", help="Run: the learner (participant) index."),
+        unit: int = typer.Option(None, "--unit", help="Run: the game unit of the snapshot."),
+        task: str = typer.Option("fc", "--task", help="Run or teacher: the task."),
+        episode: int = typer.Option(0, "--episode", help="Run or teacher: the evaluation episode."),
+        condition: str = typer.Option(None, "--condition", help="Run: connected or alone (when the learner index has both)."),
+        coupling: str = typer.Option("teacher", "--coupling", help="Run: teacher (guided) or none (retention)."),
+        session: str = typer.Option(None, "--session", help="Recording: the session (default: the first)."),
+        trial: int = typer.Option(None, "--trial", help="Recording: the trial (default: the session's first)."),
+        teacher: str = typer.Option(None, "--teacher", help="A teacher's tracking episode: oracle, an archive .zip or a teacher folder."),
+        modality: str = typer.Option("LH", "--modality", help="Teacher episode: the coupling of the heuristic learner."),
+        fps: float = typer.Option(None, "--fps", help="Steps per second shown (default 30; a recording: its own rate)."),
+        out: Path = typer.Option(None, "--out", help="Write FILE.gif, FILE.mp4 (needs imageio-ffmpeg) or FILE.html instead of serving."),
+        host: str = typer.Option("127.0.0.1", "--host", help="Address to listen on (default 127.0.0.1)."),
+        port: int = typer.Option(8766, "--port", help="Port (0: any free port)."),
+        no_browser: bool = typer.Option(False, "--no-browser", help="Do not open a browser; print the URL only."),
+    ) -> None:
+        """Animate an evaluation episode, a recorded trial or a teacher's tracking episode (play/pause, slider)."""
+        replay_mod = import_play("replay")
+        if teacher is not None:
+            frames = replay_mod.teacher_episode(teacher, task, episode, modality, fps=fps or 30.0)
+        elif source is None:
+            raise ConbotsError("replay: give a run folder, a recording file, or --teacher SPEC")
+        elif source.is_dir():
+            if learner is None or unit is None:
+                raise ConbotsError(f"replay {source}: a run folder needs --learner I --unit U (and --task, --episode)")
+            frames = replay_mod.run_episode(source, learner, unit, task.lower(), episode, condition, coupling, fps=fps or 30.0)
+        elif source.is_file():
+            frames = replay_mod.recording_episode(source, session, trial, fps)
+        else:
+            raise ConbotsError(f"replay {source}: not found")
+        console.print(escape(frames.title))
+        if out is not None:
+            written = replay_mod.write_animation(frames, out)
+            console.print(f"wrote {escape(str(written))} ({len(frames.target)} frames at {frames.fps:g} steps/s)")
+            return
+        server_mod = import_play("server")
+        run_mod = import_play("run")
+        warn_host(host)
+        token = server_mod.new_token()
+        try:
+            sock = server_mod.bind_socket(host, port)
+        except OSError as exc:
+            raise ConbotsError(f"cannot listen on {host}:{port} ({exc.strerror or exc})") from None
+        url = server_mod.page_url(sock, host, {"token": token, "replay": "1"})
+        console.print(f"replay page: {escape(url)}  (Ctrl-C stops)")
+        if not no_browser:
+            webbrowser.open(url)
+        server = server_mod.make_server(server_mod.build_app(token, replay=frames.to_json()))
+        try:
+            run_mod.serve_play(run_mod.PreparedPlay(None, token, server, sock))  # type: ignore[arg-type]
+        except KeyboardInterrupt:
+            console.print("stopped")

@@ -1,0 +1,225 @@
+"""``conbots replay``: any stored episode as frames (target, teacher, learner, spring), for the
+page (animated, play/pause, slider) or written as a GIF, MP4 or self-contained HTML file.
+
+Sources:
+
+* a learner snapshot's evaluation episode: ``RUN/paths/<task>-<coupling>.npz`` (``conbots
+  evaluate``; also a play folder's retention paths), row (learner, condition, unit, episode);
+* a recorded trial: any file in the recording format (``docs/recordings.md``; ``conbots play``'s
+  ``recording.csv`` or a trial file, ``conbots record-simulate``'s output), one (session, trial);
+* a teacher's tracking episode: the teacher with the heuristic learner coupled, on evaluation
+  episode E of a task — the rollout the teacher's quality card scores
+  (:func:`conbots_cli.teachers.quality.rollout_teacher`).
+
+Frames (:class:`Frames`): frame 0 is the reset state (both cursors at the centre, the target's row
+0), frame t the positions after step t with the target's row min(t, T − 1), as the board steps.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import imageio.v3 as iio
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pa_csv
+import pyarrow.parquet as pq
+from numpy.typing import NDArray
+from PIL import Image, ImageDraw
+
+from conbots_cli.board import physics
+from conbots_cli.errors import ConbotsError
+from conbots_cli.evaluation.parts import read_part
+from conbots_cli.play.server import static_text
+from conbots_cli.runtime.io import atomic_path, write_text_atomic
+from conbots_cli.tasks import get_task
+from conbots_cli.teachers import resolve_teacher
+from conbots_cli.teachers.quality import QUALITY_SEED, rollout_teacher
+from conbots_cli.teachers.training_config import TeacherEnvConfig
+
+FloatArray = NDArray[np.float64]
+OUT_SUFFIXES = (".gif", ".mp4", ".html")
+COLOURS = {"target": (214, 39, 40), "learner": (31, 119, 180), "teacher": (44, 160, 44), "spring": (136, 136, 136)}
+
+
+@dataclass
+class Frames:
+    """An episode as frames: ``target``, ``learner`` ``(F, 2)`` and ``teacher`` ``(F, 2)`` or ``None``
+    (board units), ``spring`` ``(F,)`` bool (drawn between teacher and learner), ``fps`` the steps
+    per second it is shown at, ``title`` and ``info`` (its provenance)."""
+
+    title: str
+    target: FloatArray
+    learner: FloatArray
+    teacher: FloatArray | None
+    spring: NDArray[np.bool_]
+    fps: float = 30.0
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        """The page's replay data (``/replay.json``, or embedded in an HTML file)."""
+        def points(a: FloatArray | None) -> list[list[float]] | None:
+            return None if a is None else [[round(float(x), 3), round(float(y), 3)] for x, y in a]
+        spring: bool | list[bool] = bool(self.spring[0]) if self.spring.all() or not self.spring.any() else self.spring.tolist()
+        return {"title": self.title, "fps": self.fps, "target": points(self.target), "learner": points(self.learner),
+                "teacher": points(self.teacher), "spring": spring, "info": self.info}
+
+
+def from_steps(title: str, target_rows: FloatArray, learner: FloatArray, teacher: FloatArray | None, spring: bool,
+               fps: float, info: dict[str, Any]) -> Frames:
+    """Frames of an episode stored as the positions after each step ``(T, 2)`` and its target rows ``(T, 2)``."""
+    centre = np.asarray([physics.BOARD_CENTRE], dtype=np.float64)
+    length = len(learner)
+    targets = np.concatenate([target_rows[:length], target_rows[min(length, len(target_rows)) - 1 :][:1]])
+    teacher_frames = None if teacher is None else np.concatenate([centre, teacher])
+    return Frames(title, targets, np.concatenate([centre, learner]), teacher_frames, np.full(length + 1, spring), fps, info)
+
+
+def run_episode(run: Path, learner: int, unit: int, task: str, episode: int, condition: str | None = None,
+                coupling: str = "teacher", fps: float = 30.0) -> Frames:
+    """A learner snapshot's evaluation episode from ``RUN/paths/<task>-<coupling>.npz``."""
+    path = Path(run) / "paths" / f"{task}-{coupling}.npz"
+    data = read_part(path)
+    if data is None:
+        raise ConbotsError(f"{path}: missing or unreadable; run conbots evaluate {run} --task {task} first")
+    match = (data["learner"] == learner) & (data["unit"] == unit) & (data["episode"] == episode)
+    if condition is not None:
+        match &= data["condition"] == condition
+    rows = np.flatnonzero(match)
+    if len(rows) == 0:
+        raise ConbotsError(f"{path}: no episode for learner {learner}, unit {unit}, episode {episode}"
+                           + (f", condition {condition}" if condition else ""))
+    conditions = sorted({str(data["condition"][r]) for r in rows})
+    if len(rows) > 1:
+        raise ConbotsError(f"{path}: learner {learner} has this episode in both conditions; add --condition "
+                           f"{' or --condition '.join(conditions)}")
+    row = int(rows[0])
+    length = int(data["lengths"][row])
+    learner_path = data["paths"][row, :length]
+    teacher_path = data["teacher_paths"][row, :length] if "teacher_paths" in data else None
+    note = ""
+    if teacher_path is not None and not np.isfinite(teacher_path).all():
+        teacher_path, note = None, "the teacher's path was not stored by the evaluation that wrote this file"
+    targets = data["targets"][episode, : int(data["target_lengths"][episode])]
+    chosen = str(data["condition"][row])
+    spring = coupling == "teacher" and chosen == "connected"
+    title = f"{Path(run).name}: learner {learner} ({chosen}), unit {unit}, {task} episode {episode}, {'guided' if coupling == 'teacher' else 'retention'}"
+    info = {"source": str(path), "learner": learner, "condition": chosen, "unit": unit, "task": task,
+            "episode": episode, "coupling": coupling, **({"note": note} if note else {})}
+    return from_steps(title, targets, learner_path, teacher_path, spring, fps, info)
+
+
+def read_recording(path: Path) -> pa.Table:
+    try:
+        return pq.read_table(str(path)) if path.suffix == ".parquet" else pa_csv.read_csv(str(path))
+    except (OSError, pa.ArrowException) as exc:
+        raise ConbotsError(f"recording {path}: unreadable ({str(exc).splitlines()[0]})") from None
+
+
+def recording_episode(path: Path, session: str | None = None, trial: int | None = None, fps: float | None = None) -> Frames:
+    """One recorded trial (the first of the file unless ``session``/``trial`` say which)."""
+    table = read_recording(Path(path)).to_pydict()
+    for name in ("session", "trial", "time", "teacher_x", "teacher_y", "learner_x", "learner_y", "target_x", "target_y"):
+        if name not in table:
+            raise ConbotsError(f"recording {path}: missing column {name!r}")
+    sessions = [str(s) for s in table["session"]]
+    trials = [int(t) for t in table["trial"]]
+    chosen_session = session if session is not None else sessions[0]
+    chosen_trial = trial if trial is not None else next((t for s, t in zip(sessions, trials) if s == chosen_session), None)
+    index = [i for i, (s, t) in enumerate(zip(sessions, trials)) if s == chosen_session and t == chosen_trial]
+    if not index:
+        raise ConbotsError(f"recording {path}: no trial {chosen_trial} in session {chosen_session!r}")
+    pick = lambda a, b: np.column_stack([[float(table[a][i]) for i in index], [float(table[b][i]) for i in index]])  # noqa: E731
+    times = np.asarray([float(table["time"][i]) for i in index])
+    if fps is None:
+        fps = float(1.0 / np.median(np.diff(times))) if len(times) > 1 and np.median(np.diff(times)) > 0 else 30.0
+    if "connected" in table:
+        spring = np.asarray([str(table["connected"][i]).lower() in ("true", "1") for i in index])
+    else:
+        spring = np.ones(len(index), dtype=bool)
+    visible = "teacher_visible" not in table or any(str(table["teacher_visible"][i]).lower() in ("true", "1") for i in index)
+    title = f"{Path(path).name}: session {chosen_session}, trial {chosen_trial}"
+    info = {"source": str(path), "session": chosen_session, "trial": chosen_trial, "samples": len(index)}
+    return Frames(title, pick("target_x", "target_y"), pick("learner_x", "learner_y"),
+                  pick("teacher_x", "teacher_y") if visible else None, spring, round(fps, 3), info)
+
+
+def teacher_episode(spec: str, task: str = "fc", episode: int = 0, modality: str = "LH", seed: int = QUALITY_SEED,
+                    fps: float = 30.0) -> Frames:
+    """A teacher's tracking episode: the quality card's rollout of evaluation episode ``episode``
+    (heuristic learner coupled by ``modality``, teacher training's noise, noise seed ``seed + episode``)."""
+    teacher = resolve_teacher(spec)
+    targets = get_task(task).episodes("evaluate", episode + 1, seed)
+    env = TeacherEnvConfig.model_validate({"coupling": {"modality": modality}})
+    rollout = rollout_teacher(teacher, [targets[episode]], [seed + episode], env)[0]
+    title = f"teacher {Path(spec).name}: {task} episode {episode}, heuristic learner, {modality}"
+    info = {"source": spec, "task": task, "episode": episode, "modality": modality, "seed": seed}
+    return from_steps(title, rollout.target, rollout.learner, rollout.teacher, True, fps, info)
+
+
+# ------------------------------------------------------------------------------------------
+# Writing without a browser
+
+
+def render_frames(frames: Frames, size: int = 360, every: int = 1) -> list[NDArray[np.uint8]]:
+    """RGB images ``(size, size, 3)`` of every ``every``-th frame, drawn with Pillow."""
+    scale = size / physics.BOARD_SIZE
+    images = []
+    to_px = lambda p: (float(p[0]) * scale, float(p[1]) * scale)  # noqa: E731
+    for index in range(0, len(frames.target), every):
+        image = Image.new("RGB", (size, size), (246, 244, 239))
+        draw = ImageDraw.Draw(image)
+        for g in range(0, 61, 10):
+            draw.line([(g * scale, 0), (g * scale, size)], fill=(221, 216, 204))
+            draw.line([(0, g * scale), (size, g * scale)], fill=(221, 216, 204))
+        for name in ("target", "teacher", "learner"):
+            path = getattr(frames, name)
+            if path is not None and index > 0:
+                draw.line([to_px(p) for p in path[: index + 1]], fill=tuple(c // 2 + 120 for c in COLOURS[name]), width=1)
+        if frames.teacher is not None and frames.spring[index]:
+            draw.line([to_px(frames.teacher[index]), to_px(frames.learner[index])], fill=COLOURS["spring"], width=2)
+        for name, radius in (("target", 1.1), ("teacher", 1.0), ("learner", 1.0)):
+            path = getattr(frames, name)
+            if path is not None:
+                x, y = to_px(path[index])
+                r = radius * scale
+                draw.ellipse([x - r, y - r, x + r, y + r], fill=COLOURS[name])
+        images.append(np.asarray(image))
+    return images
+
+
+def write_animation(frames: Frames, out: Path, size: int = 360) -> Path:
+    """Write ``frames`` to ``out`` (``.gif``, ``.mp4`` with imageio-ffmpeg, or ``.html``)."""
+    out = Path(out)
+    suffix = out.suffix.lower()
+    if suffix not in OUT_SUFFIXES:
+        raise ConbotsError(f"--out {out}: expected a .gif, .mp4 or .html file")
+    if suffix == ".html":
+        write_text_atomic(out, replay_html(frames))
+        return out
+    if suffix == ".mp4" and importlib.util.find_spec("imageio_ffmpeg") is None:
+        raise ConbotsError("--out .mp4 needs imageio-ffmpeg (pip install imageio-ffmpeg); .gif and .html need nothing more")
+    every = max(1, int(round(frames.fps / 25))) if suffix == ".gif" else 1
+    images = render_frames(frames, size, every)
+    with atomic_path(out, suffix=suffix) as temporary:
+        if suffix == ".gif":
+            iio.imwrite(temporary, np.stack(images), extension=".gif", duration=1000.0 * every / frames.fps, loop=0)
+        else:
+            iio.imwrite(temporary, np.stack(images), extension=".mp4", fps=frames.fps)
+    return out
+
+
+def replay_html(frames: Frames) -> str:
+    """The replay page as one self-contained HTML file (the script and the data inline)."""
+    page = static_text("play.html")
+    data = json.dumps(frames.to_json(), separators=(",", ":")).replace("</", "<\\/")
+    script = static_text("play.js").replace("</", "<\\/")
+    return page.replace('<script src="play.js"></script>', f"<script>window.CONBOTS_REPLAY={data};</script>\n<script>{script}</script>")
+
+
+__all__ = ["Frames", "from_steps", "recording_episode", "render_frames", "replay_html", "run_episode",
+           "teacher_episode", "write_animation"]

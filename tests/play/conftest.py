@@ -1,0 +1,85 @@
+"""Helpers of the play tests: a session server in a thread, Chromium through Playwright.
+
+The browser tests skip cleanly where the system's ``chromium`` or the playwright package is
+absent (only the Python package is used; never ``playwright install``)."""
+
+from __future__ import annotations
+
+import shutil
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+pytest.importorskip("starlette")
+pytest.importorskip("uvicorn")
+
+from conbots_cli.play.config import PlayConfig  # noqa: E402
+from conbots_cli.play.run import PreparedPlay, prepare_play, start_in_thread  # noqa: E402
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+        "--disable-component-update", "--disable-sync"]
+FAST = {"step_rate": 100.0, "max_steps": 30}
+"""Short, fast trials for the tests (30 steps at 100 steps/s)."""
+
+
+class Served:
+    """A prepared session served in a daemon thread."""
+
+    def __init__(self, prepared: PreparedPlay) -> None:
+        self.prepared = prepared
+        self.thread = start_in_thread(prepared.server, prepared.sock)
+
+    @property
+    def session(self) -> Any:
+        return self.prepared.session
+
+    def url(self, role: str = "learner") -> str:
+        return self.prepared.urls[role]
+
+    def stop(self) -> None:
+        self.prepared.server.should_exit = True
+        self.thread.join(10)
+
+
+@pytest.fixture
+def serve(tmp_path: Path) -> Iterator[Callable[..., Served]]:
+    """``serve(out=..., participant=..., autostart=True, **config)`` → a running :class:`Served`."""
+    started: list[Served] = []
+
+    def start(out: Path | None = None, participant: str = "P01", teacher_code: str | None = None,
+              autostart: bool = True, **config: Any) -> Served:
+        settings = PlayConfig.model_validate({**FAST, **config})
+        prepared = prepare_play(settings, out or tmp_path / "study", participant, teacher_code, port=0, autostart=autostart)
+        served = Served(prepared)
+        started.append(served)
+        return served
+
+    yield start
+    for served in started:
+        served.stop()
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    """A headless Chromium (module-wide); skips where it or playwright is absent."""
+    if CHROMIUM is None:
+        pytest.skip("chromium is not installed")
+    sync_api = pytest.importorskip("playwright.sync_api")
+    with sync_api.sync_playwright() as playwright:
+        instance = playwright.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        try:
+            yield instance
+        finally:
+            instance.close()
+
+
+def wait_for(predicate: Callable[[], bool], timeout: float = 20.0, what: str = "condition") -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.02)
