@@ -294,7 +294,8 @@ def test_corrupt_snapshot_is_reported(run_copy, capsys):
     weights.write_bytes(weights.read_bytes()[:-7] + b"garbage")
     assert main(["evaluate", str(run_copy), "--task", "fc", "--episodes", "2"]) == 0
     output = capsys.readouterr().out
-    assert "1 snapshots are missing" in output
+    assert "1 snapshot(s) damaged and skipped" in output and "unit-01.json" in output, "damaged, not missing (issue 13)"
+    assert "missing (training unfinished?)" not in output
     table = pq.read_table(run_copy / "scores.parquet").to_pydict()
     assert (0, "alone", 1) not in set(zip(table["learner"], table["condition"], table["unit"]))
 

@@ -7,6 +7,7 @@ stderr and exit code 2 (see :mod:`conbots_cli.errors`).
 
 from __future__ import annotations
 
+import errno
 import sys
 
 import typer
@@ -32,6 +33,8 @@ app = typer.Typer(
 
 error_console = Console(stderr=True, highlight=False, soft_wrap=True)
 INTERRUPTED = 130
+ENVIRONMENT_ERRNOS = frozenset({errno.EACCES, errno.EPERM, errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.ENOTDIR, errno.EISDIR})
+"""OSErrors that a user's environment causes: one line and exit 2 like a :class:`ConbotsError`."""
 INTERRUPTED_MESSAGE = "[bold red]interrupted[/]: finished work is kept; rerun the same command to resume"
 
 
@@ -87,6 +90,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         error_console.print(INTERRUPTED_MESSAGE)
         return INTERRUPTED
+    except OSError as exc:
+        # the environment, not a bug: a folder the user cannot write, a full disk, a read-only mount
+        # that a stage did not translate itself (its own messages say more where it does)
+        if exc.errno not in ENVIRONMENT_ERRNOS:
+            raise
+        where = f"{exc.filename}: " if exc.filename else ""
+        error_console.print(f"[bold red]error:[/] {escape(where)}{escape(exc.strerror or str(exc))}")
+        return ConbotsError.exit_code
     except Exception as exc:
         # Usage errors: click's ClickException, which recent typer releases vendor under another
         # module, so it is recognised by its interface rather than by class.

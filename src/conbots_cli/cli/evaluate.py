@@ -18,7 +18,7 @@ from conbots_cli.runtime.executors import Event
 from conbots_cli.board.config import parse_task_options
 from conbots_cli.cli.options import task_option_flag
 from conbots_cli.cli.train_learner import make_progress
-from conbots_cli.runtime.runs import RunLayout, require_manifest
+from conbots_cli.runtime.runs import RunLayout, require_manifest, run_folder
 
 console = Console(highlight=False, soft_wrap=True)
 EVALUATION_LABELS = {
@@ -108,28 +108,34 @@ def register(app: typer.Typer) -> None:
                 progress.advance(bar, event.value)
 
         try:
-            summary = evaluate_run(
-                run,
-                tasks,
-                coupling=coupling,
-                retention=retention,
-                episodes=episodes,
-                noise=eval_noise,
-                noise_level=eval_noise_level,
-                seed=eval_seed,
-                workers=workers,
-                force=force,
-                teacher=teacher,
-                on_event=on_event,
-                on_plan=on_plan,
-                task_options=parse_task_options(task_option),
-            )
+            with run_folder(RunLayout(run)).lock(create=False):  # one writer per run folder
+                summary = evaluate_run(
+                    run,
+                    tasks,
+                    coupling=coupling,
+                    retention=retention,
+                    episodes=episodes,
+                    noise=eval_noise,
+                    noise_level=eval_noise_level,
+                    seed=eval_seed,
+                    workers=workers,
+                    force=force,
+                    teacher=teacher,
+                    on_event=on_event,
+                    on_plan=on_plan,
+                    task_options=parse_task_options(task_option),
+                )
         finally:
             progress.stop()
         for table in means_tables(summary):
             console.print(table)
         for line in reference_lines(summary.run_dir):
             console.print(line)
+        if summary.damaged:
+            console.print(
+                f"[yellow]note:[/] {len(summary.damaged)} snapshot(s) damaged and skipped (first: {summary.damaged[0]}): "
+                "rerun conbots train-learner (it rewrites them), then evaluate again"
+            )
         if summary.missing_snapshots:
             console.print(
                 f"[yellow]note:[/] {summary.missing_snapshots} snapshots are missing (training unfinished?): "

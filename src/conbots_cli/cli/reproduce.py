@@ -81,6 +81,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Recordings -> expert data -> GAIL teacher -> learners (connected / alone) -> evaluation on FC and WESL -> report."""
         from conbots_cli.experiments.reproduce import load_config, run_pipeline  # torch: lazily, for start-up speed
+        from conbots_cli.experiments.reproduce.pipeline import pipeline_folder
 
         if preset is None and config is None:
             preset = "quick"
@@ -91,7 +92,7 @@ def register(app: typer.Typer) -> None:
             TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn(),
             TextColumn("{task.fields[info]}"), console=console, transient=False,
         )
-        with progress:
+        with pipeline_folder(out).lock(), progress:  # one writer per folder; another kind refused first
             result = run_pipeline(pipeline, out, workers=workers, force=force, ui=RichUI(progress))
         elapsed = time.perf_counter() - start
         report_json = out / "report" / "report.json"

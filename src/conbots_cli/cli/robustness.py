@@ -101,6 +101,7 @@ def register(app: typer.Typer) -> None:
         # the sweep loads the evaluation and statistics stack (scipy, torch in the cells): lazily, so
         # `conbots --help` and the other commands start fast
         from conbots_cli.experiments.robustness import RobustnessConfig, run_sweep
+        from conbots_cli.experiments.robustness.folder import SweepLayout, sweep_folder
 
         grid = build_config(
             RobustnessConfig,
@@ -139,7 +140,8 @@ def register(app: typer.Typer) -> None:
 
         with make_executor(executor, workers=workers, address=address, max_retries=max_retries) as engine:
             try:
-                summary = run_sweep(out, grid, engine, force=force, on_plan=on_plan, on_cell=on_cell)
+                with sweep_folder(SweepLayout(out)).lock():  # one writer per folder; another kind refused first
+                    summary = run_sweep(out, grid, engine, force=force, on_plan=on_plan, on_cell=on_cell)
             finally:
                 progress.stop()
         console.print(summary_table(summary.summary))

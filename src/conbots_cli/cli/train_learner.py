@@ -23,6 +23,7 @@ from conbots_cli.learners.chains import ChainWork
 from conbots_cli.learners.config import LearnerRunConfig
 from conbots_cli.learners.training import train_run
 from conbots_cli.runtime.executors import Event
+from conbots_cli.runtime.runs import RunLayout, run_folder
 
 console = Console(highlight=False, soft_wrap=True)
 
@@ -129,7 +130,8 @@ def register(app: typer.Typer) -> None:
             progress.start()
 
         try:
-            summary = train_run(out, run_config, workers=workers, force=force, on_event=display, on_plan=on_plan)
+            with run_folder(RunLayout(out)).lock():  # one writer per run folder; another kind refused first
+                summary = train_run(out, run_config, workers=workers, force=force, on_event=display, on_plan=on_plan)
         finally:
             progress.stop()
         for note in summary.notes:

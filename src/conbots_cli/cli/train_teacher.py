@@ -85,6 +85,7 @@ def _metrics_table(title: str, metrics: dict[str, Any]) -> Table:
 
 
 def train_teacher_command(
+    ctx: typer.Context,
     expert: Path = typer.Option(None, "--expert", help="Expert dataset .npz (from `conbots record-import`)."),
     recordings: Path = typer.Option(
         None, "--recordings", help="A recording CSV/Parquet: imported into OUT/expert/ first (instead of --expert)."
@@ -105,7 +106,7 @@ def train_teacher_command(
 ) -> None:
     """Train a virtual teacher by GAIL (TRPO generator) from expert demonstrations."""
     from conbots_cli.teachers.quality import tracking_quality
-    from conbots_cli.teachers.training import train_teacher
+    from conbots_cli.teachers.training import teacher_run_folder, train_teacher
     from conbots_cli.teachers.training_config import TeacherTrainingConfig
 
     if (expert is None) == (recordings is None):
@@ -115,6 +116,7 @@ def train_teacher_command(
     if modality is not None and modality.upper() not in physics.MODALITIES:
         raise ConbotsError(f"--modality {modality!r}: expected one of {', '.join(physics.MODALITIES)}")
     modality = modality.upper() if modality else None
+    ctx.with_resource(teacher_run_folder(out).lock())  # held until the command ends; another kind refused first
     if recordings is not None:
         expert = _expert_from_recordings(recordings, out, modality)
     dataset = load_expert_dataset(expert)

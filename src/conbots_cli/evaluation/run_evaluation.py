@@ -261,19 +261,30 @@ class EvaluateSummary:
     tables: list[Path]
     means: dict[tuple[str, str, str, int], tuple[float, float, int]] = field(default_factory=dict)
     """(task, coupling, condition, unit) → (mean similarity, mean distance, number of learners)."""
+    damaged: list[str] = field(default_factory=list)
+    """Cards of snapshots that exist but are damaged (skipped; train-learner rewrites them)."""
 
 
-def snapshot_checksums(layout: runs.RunLayout, config: LearnerRunConfig) -> tuple[dict[tuple[int, str, int], str], int]:
+def snapshot_checksums(
+    layout: runs.RunLayout, config: LearnerRunConfig, damaged: list[str] | None = None
+) -> tuple[dict[tuple[int, str, int], str], int]:
     """The weights' SHA-256 of every complete snapshot in the run's scope, by (learner, condition,
-    unit), and how many snapshots of the scope are missing."""
+    unit), and how many snapshots of the scope are missing. A snapshot that exists but is damaged
+    (unreadable card, weights not matching it) is skipped too, but counted apart: its card's path
+    goes into ``damaged`` (:attr:`EvaluateSummary.damaged`), so it is not reported as missing."""
     shas: dict[tuple[int, str, int], str] = {}
     missing = 0
     for learner, condition in iter_chains(config.learners, config.conditions):
         for unit in range(config.first_unit, config.units + 1):
-            try:
-                card = snapshots.read_card(layout.snapshot_stem(learner, condition, unit))
-            except ConbotsError:
+            stem = layout.snapshot_stem(learner, condition, unit)
+            if not snapshots.snapshot_files(stem)[0].exists():
                 missing += 1
+                continue
+            try:
+                card = snapshots.read_card(stem)
+            except ConbotsError:
+                if damaged is not None:
+                    damaged.append(str(snapshots.snapshot_files(stem)[0]))
                 continue
             shas[learner, condition, unit] = card["weights"]["sha256"]
     return shas, missing
@@ -390,7 +401,8 @@ def evaluate_run(
                 stiffness=config.env.coupling.resolve(), step_scale=config.env.step_scale,
             )
 
-    shas, missing = snapshot_checksums(layout, config)
+    damaged: list[str] = []
+    shas, missing = snapshot_checksums(layout, config, damaged)
     jobs, evaluated, skipped = plan_jobs(layout, manifest, config, all_settings, shas, teacher_spec, force)
     if on_plan is not None:
         on_plan(evaluated)
@@ -399,7 +411,7 @@ def evaluate_run(
     else:
         runs.run_jobs(evaluate_chain, jobs, workers, on_event)
     tables, means = assemble_scores(layout, config, manifest)
-    return EvaluateSummary(layout.root, evaluated, skipped, missing, tables, means)
+    return EvaluateSummary(layout.root, evaluated, skipped, missing, tables, means, damaged)
 
 
 __all__ = ["EvalJob", "EvaluateSummary", "evaluate_chain", "evaluate_run", "open_evaluation", "run_teacher_spec"]

@@ -56,11 +56,14 @@ def save_snapshot(stem: str | Path, state: LearnerState, card: Mapping[str, Any]
     card's path. A full disk or another OS error surfaces as :class:`ConbotsError` naming the file;
     the previous files at ``stem`` (if any) are then untouched.
     """
-    from safetensors.torch import save_file  # lazily, with torch: the CLI starts without it
+    from safetensors.torch import save  # lazily, with torch: the CLI starts without it
 
     card_path, weights_path = snapshot_files(stem)
+    data = save(dict(state.tensors), metadata={"format": SNAPSHOT_FORMAT})
     with atomic_path(weights_path, suffix=WEIGHTS_SUFFIX) as temporary:
-        save_file(dict(state.tensors), str(temporary), metadata={"format": SNAPSHOT_FORMAT})
+        # written by Python, not by safetensors' save_file: a full disk is then an OSError (one
+        # line) rather than a SafetensorError, and the file keeps the temporary's 0644-style mode
+        temporary.write_bytes(data)
     full: dict[str, Any] = {"format": SNAPSHOT_FORMAT, "format_version": SNAPSHOT_FORMAT_VERSION}
     for source in (card, state.card):
         full.update({key: value for key, value in source.items() if key not in full})
