@@ -29,6 +29,7 @@ from conbots_cli.board import physics
 from conbots_cli.board.observation import decode_observation
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.io import atomic_path, sha256_file, write_json_atomic
+from conbots_cli.runtime.jsonsafe import json_ready
 
 FORMAT_NAME = "conbots.expert-dataset"
 FORMAT_VERSION = 1
@@ -206,7 +207,7 @@ def save_expert_dataset(dataset: ExpertDataset, path: str | Path) -> Path:
     card["file"] = path.name
     card["sha256"] = sha256_file(path)
     destination = card_path(path)
-    write_json_atomic(destination, card)
+    write_json_atomic(destination, json_ready(card))  # strict JSON: no NaN literals
     return destination
 
 

@@ -1,10 +1,11 @@
 """The import of a recording into an expert-dataset folder: ``expert_<M>.npz`` (+ card) per
-modality and ``manifest.json`` last."""
+modality and ``manifest.json`` last, built beside the folder and swapped in whole
+(:func:`import_staging`), so a re-import replaces the earlier one completely or not at all."""
 
 from __future__ import annotations
 
-import json
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -15,7 +16,8 @@ from conbots_cli import __version__
 from conbots_cli.board import physics
 from conbots_cli.errors import ConbotsError
 from conbots_cli.data.expert import ExpertDataset, save_expert_dataset
-from conbots_cli.runtime.io import sha256_file, write_json_atomic
+from conbots_cli.runtime.io import sha256_file, staged_folder
+from conbots_cli.runtime.run_folder import FolderMessages, RunFolder, write_json_strict
 
 from conbots_cli.data.board_mapping import DEFAULT_STEPS, Calibration, build_expert_datasets
 from conbots_cli.data.recording_format import OPTIONAL_COLUMNS, read_recording
@@ -28,6 +30,40 @@ def dataset_file_name(modality: str) -> str:
     return f"expert_{modality}.npz"
 
 
+IMPORT_KIND = "conbots.record-import"
+"""The ``kind`` field of an import folder's manifest."""
+MESSAGES = FolderMessages(label="--out", kind="record-import")
+
+
+def import_folder(out: str | Path) -> RunFolder:
+    """The :class:`RunFolder` of an import: its manifest's ``kind`` is :data:`IMPORT_KIND`, so a
+    learner, teacher or sweep folder is refused before anything is written (``lock()`` checks)."""
+    return RunFolder(out, IMPORT_KIND, ("teacher",), format_key="kind", messages=MESSAGES)
+
+
+def owned_by_import(name: str) -> bool:
+    """Whether an entry of an import folder is the import's (replaced by a re-import) rather than
+    a user's (kept): the manifest, ``expert_*.npz`` / ``.json``, ``teacher/`` and their temporaries."""
+    plain = name.lstrip(".")
+    return plain.startswith(("manifest.json", "expert_")) or name == "teacher"
+
+
+@contextmanager
+def import_staging(out: str | Path) -> Iterator[Path]:
+    """Yield an empty folder to write an import of ``out`` into; on success it replaces ``out``'s
+    import as a whole (:func:`conbots_cli.runtime.io.staged_folder`; the user's own files are
+    kept), on any failure (a full disk, Ctrl-C) ``out`` is left exactly as it was.
+
+    ``out`` must be new, or a folder without a manifest, or an earlier import: a folder holding
+    another kind of run is refused first, before anything is written."""
+    folder = import_folder(out)
+    if folder.root.exists() and not folder.root.is_dir():
+        raise ConbotsError(f"--out {folder.root}: exists and is not a directory")
+    folder.read_manifest()
+    with staged_folder(folder.root, owned_by_import) as staged:
+        yield staged
+
+
 def write_import(
     out: str | Path,
     datasets: Mapping[str, ExpertDataset],
@@ -36,42 +72,37 @@ def write_import(
     command: Mapping[str, Any],
     extra: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Write the expert datasets (``expert_<M>.npz`` + card each) and then ``manifest.json``.
+    """Write the expert datasets (``expert_<M>.npz`` + card each) and then ``manifest.json`` into
+    ``out``, replacing an earlier import there as a whole or not at all (:func:`import_staging`).
+    Returns the manifest."""
+    with import_staging(out) as staged:
+        return write_import_contents(staged, datasets, source=source, command=command, extra=extra)
 
-    The manifest is written last, so a folder with a manifest is complete. Expert files listed by
-    an older manifest in the same folder but not produced now are removed. Returns the manifest.
-    """
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ConbotsError(f"--out {out}: exists and is not a directory")
-    out.mkdir(parents=True, exist_ok=True)
-    manifest_path = out / "manifest.json"
-    stale: set[str] = set()
-    if manifest_path.is_file():
-        try:
-            old = json.loads(manifest_path.read_text(encoding="utf-8"))
-            stale = {str(entry.get("file")) for entry in old.get("datasets", {}).values() if isinstance(entry, dict)}
-        except (OSError, ValueError, AttributeError):
-            stale = set()
+
+def write_import_contents(
+    folder: Path,
+    datasets: Mapping[str, ExpertDataset],
+    *,
+    source: Mapping[str, Any],
+    command: Mapping[str, Any],
+    extra: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Write the datasets and, last, the manifest (strict JSON) into the empty ``folder``."""
     entries: dict[str, Any] = {}
     for modality, dataset in datasets.items():
         file_name = dataset_file_name(modality)
-        card = save_expert_dataset(dataset, out / file_name)
+        card = save_expert_dataset(dataset, folder / file_name)
         entries[modality] = {
             "file": file_name,
             "card": card.name,
-            "sha256": sha256_file(out / file_name),
+            "sha256": sha256_file(folder / file_name),
             "trajectories": dataset.n_trajectories,
             "transitions": dataset.n_transitions,
             "synthetic": dataset.synthetic,
             "summary": dataset.summary(),
         }
-    for name in stale - {entry["file"] for entry in entries.values()}:
-        if name.startswith("expert_") and name.endswith(".npz") and "/" not in name:
-            (out / name).unlink(missing_ok=True)
-            (out / name).with_suffix(".json").unlink(missing_ok=True)
     manifest: dict[str, Any] = {
-        "kind": "conbots.record-import",
+        "kind": IMPORT_KIND,
         "format_version": 1,
         "conbots_version": __version__,
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
@@ -84,7 +115,7 @@ def write_import(
         **(dict(extra) if extra else {}),
         "package_versions": package_versions(),
     }
-    write_json_atomic(manifest_path, manifest)
+    write_json_strict(folder / "manifest.json", manifest)
     return manifest
 
 
@@ -110,7 +141,29 @@ def import_recording(
     progress: Callable[[int, int], None] | None = None,
 ) -> ImportResult:
     """Validate, resample and map a CSV/Parquet recording; write one expert dataset per modality
-    and a manifest into ``out``.
+    and a manifest into ``out``, holding ``out``'s lock (:meth:`RunFolder.lock`: one writer, and a
+    folder of another kind refused before anything is written) and replacing an earlier import
+    there as a whole or not at all (:func:`write_import`).
+    """
+    with import_folder(out).lock():
+        return _import_recording(path, out, calibration=calibration, steps=steps, decimals=decimals, drop_still=drop_still,
+                                 fmt=fmt, min_samples=min_samples, command=command, progress=progress)
+
+
+def _import_recording(
+    path: str | Path,
+    out: str | Path,
+    *,
+    calibration: Calibration | None,
+    steps: int,
+    decimals: int,
+    drop_still: bool,
+    fmt: str | None,
+    min_samples: int,
+    command: Mapping[str, Any] | None,
+    progress: Callable[[int, int], None] | None,
+) -> ImportResult:
+    """:func:`import_recording` once ``out`` is held.
 
     Kept in one piece (≈ 60 lines): most of it is the manifest's provenance, written out field by field.
     """
@@ -166,8 +219,13 @@ def import_recording(
 
 
 __all__ = [
+    "IMPORT_KIND",
     "dataset_file_name",
+    "import_folder",
     "import_recording",
+    "import_staging",
     "ImportResult",
+    "owned_by_import",
     "write_import",
+    "write_import_contents",
 ]

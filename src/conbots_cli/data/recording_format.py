@@ -3,6 +3,8 @@ columns, and writing one (see :mod:`conbots_cli.data` and ``docs/recordings.md``
 
 from __future__ import annotations
 
+import csv as csv_module
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -112,21 +114,50 @@ def _first_line(exc: BaseException) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
-def _name_csv_column(path: Path, message: str) -> str:
-    """Replace pyarrow's ``In CSV column #3:`` by the column's name from the header line."""
-    import csv as csv_module
-    import re
+def _csv_header(path: Path) -> list[str]:
+    """The column names of a CSV file's header line; :class:`ConbotsError` if it is not UTF-8 or
+    names a column twice (pyarrow would fail with a traceback or keep one of them silently)."""
+    with open(path, "rb") as stream:
+        first = stream.readline()
+    try:
+        text = first.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ConbotsError(f"recording {path}: header line is not UTF-8 (byte {first[exc.start]:#04x} at position {exc.start})") from None
+    header = next(csv_module.reader([text]), [])
+    seen: set[str] = set()
+    for name in header:
+        if name in seen:
+            raise ConbotsError(f"recording {path}: column {name!r} appears {header.count(name)} times in the header")
+        seen.add(name)
+    return header
 
+
+def _first_non_utf8_row(path: Path) -> int | None:
+    """The 1-based row (the header is not a row) of the first line that is not UTF-8, if any."""
+    with open(path, "rb") as stream:
+        for number, line in enumerate(stream):
+            try:
+                line.decode("utf-8")
+            except UnicodeDecodeError:
+                return number
+    return None
+
+
+def _name_csv_column(path: Path, message: str) -> str:
+    """Replace pyarrow's ``In CSV column #3:`` by the column's name from the header line (and, for
+    text that is not UTF-8, name the row)."""
     match = re.match(r"In CSV column #(\d+): (.*)", message)
     if not match:
         return message
     try:
-        with open(path, newline="", encoding="utf-8") as stream:
-            header = next(csv_module.reader(stream))
-        name = header[int(match.group(1))]
-    except (OSError, StopIteration, IndexError, UnicodeDecodeError, csv_module.Error):
+        name = _csv_header(path)[int(match.group(1))]
+    except (OSError, IndexError, csv_module.Error, ConbotsError):
         return message
-    return f"column {name!r}: {match.group(2)}"
+    detail = match.group(2)
+    if "invalid UTF8" in detail:
+        row = _first_non_utf8_row(path)
+        return f"column {name!r}: text that is not UTF-8" + (f" at row {row}" if row else "")
+    return f"column {name!r}: {detail}"
 
 
 def read_recording(path: str | Path, fmt: str | None = None) -> RecordingTable:
@@ -143,6 +174,8 @@ def read_recording(path: str | Path, fmt: str | None = None) -> RecordingTable:
     kind = detect_format(path, fmt)
     if kind == "sax":
         raise ConbotsError(f"{path}: an archive is not a recording (use --format sax with record-import)")
+    if path.is_dir():
+        raise ConbotsError(f"recording {path}: is a directory, expected a .csv or .parquet file")
     if not path.is_file():
         raise ConbotsError(f"recording {path}: not found")
     types = _arrow_types()
@@ -150,9 +183,10 @@ def read_recording(path: str | Path, fmt: str | None = None) -> RecordingTable:
         if kind == "csv":
             from pyarrow import csv
 
-            table = csv.read_csv(
+            _csv_header(path)
+            table = csv.read_csv(  # only an empty cell is missing: "nan" is a number, refused later as not finite
                 path,
-                convert_options=csv.ConvertOptions(column_types=types, strings_can_be_null=False),
+                convert_options=csv.ConvertOptions(column_types=types, strings_can_be_null=False, null_values=[""]),
             )
         else:
             import pyarrow.parquet as pq
@@ -162,6 +196,11 @@ def read_recording(path: str | Path, fmt: str | None = None) -> RecordingTable:
         raise ConbotsError(f"recording {path}: {_name_csv_column(path, _first_line(exc))}") from None
     except OSError as exc:
         raise ConbotsError(f"recording {path}: unreadable ({_first_line(exc)})") from None
+    except UnicodeDecodeError as exc:
+        raise ConbotsError(f"recording {path}: text that is not UTF-8 ({exc.reason} at byte {exc.start})") from None
+    duplicated = sorted({name for name in table.column_names if table.column_names.count(name) > 1})
+    if duplicated:
+        raise ConbotsError(f"recording {path}: column {duplicated[0]!r} appears {table.column_names.count(duplicated[0])} times")
     names = set(table.column_names)
     missing = [name for name in REQUIRED_COLUMNS if name not in names]
     if missing:

@@ -392,18 +392,33 @@ class RunFolder:
         return written, previous
 
     @contextlib.contextmanager
-    def lock(self) -> Iterator[RunFolder]:
+    def lock(self, create: bool = True) -> Iterator[RunFolder]:
         """Hold the folder for one writer while the block runs (:func:`lock_folder`: an exclusive
         ``fcntl.flock`` on ``root/.lock``; a second writer gets one line naming this PID).
 
-        Once held, the folder's kind is checked before the block writes anything: a manifest of
-        another kind of run is refused (:meth:`read_manifest`), and the lock file is removed again,
-        so the refused folder is left as it was. A command gains both with one ``with`` line."""
+        Once held, the folder's kind is checked before the block writes anything: a manifest that
+        names another kind of run is refused even with ``--force`` (which removes only what *this*
+        kind owns), and the lock file is removed again, so the refused folder is left as it was. An
+        unreadable manifest is left to :meth:`claim` (``--force`` starts over). A command gains
+        both with one ``with`` line. ``create=False`` (a command that writes into an existing run,
+        like ``evaluate``): a missing folder is ``not_found`` instead of being created."""
         if self.root.exists() and not self.root.is_dir():
             raise self._error(self.messages.not_a_directory)
+        if not create and not self.root.is_dir():
+            raise self._error(self.messages.not_found)
         with lock_folder(self.root, self.messages.label):
-            self.read_manifest()
+            self.refuse_other_kind()
             yield self
+
+    def refuse_other_kind(self) -> None:
+        """Raise ``foreign_manifest`` if the folder's manifest is JSON naming another kind of run."""
+        try:
+            found = json.loads(self.manifest_path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return
+        kind = found.get(self.format_key) if isinstance(found, dict) else None
+        if isinstance(found, dict) and kind != self.format and (kind is not None or found.get("format", found.get("kind")) is not None):
+            raise self._error(self.messages.foreign_manifest)
 
     # stage stamps -----------------------------------------------------------------------------
     def stamp_path(self, stage: str) -> Path:
