@@ -124,7 +124,7 @@ def test_retention_trial_has_no_spring_and_no_teacher(serve, browser, tmp_path: 
     assert {r["phase"] for r in rows} == {"retention"} and not any(r["connected"] for r in rows)
     assert all(r["force_learner_x"] == 0 and r["force_learner_y"] == 0 for r in rows)
     scores = pa_csv.read_csv(tmp_path / "study" / "scores.csv").to_pylist()
-    assert [s["coupling"] for s in scores] == ["teacher", "none"]
+    assert [s["coupling"] for s in scores] == ["teacher", "none-hidden"]
     page.close()
 
 

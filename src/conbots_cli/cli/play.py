@@ -8,6 +8,7 @@ extra) are imported inside the command, so ``conbots --help`` starts fast and wo
 
 from __future__ import annotations
 
+import importlib
 import webbrowser
 from pathlib import Path
 from typing import Any
@@ -24,9 +25,8 @@ LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
 
 
 def import_play(module: str) -> Any:
-    """``conbots_cli.play.<module>``, or the one-line hint to install the ``play`` extra."""
-    import importlib
-
+    """``conbots_cli.play.<module>`` (imported here: the server's packages are heavy and optional),
+    or the one-line hint to install the ``play`` extra."""
     try:
         return importlib.import_module(f"conbots_cli.play.{module}")
     except ModuleNotFoundError as exc:
@@ -59,6 +59,7 @@ def register(app: typer.Typer) -> None:
         trials: int = typer.Option(None, "--trials", help="Practice trials per unit (pair mode: in all; default 3)."),
         retention: int = typer.Option(None, "--retention", help="learner mode: retention trials after each unit (default 2)."),
         no_baseline: bool = typer.Option(False, "--no-baseline", help="learner mode: no retention trials before the first unit."),
+        retention_teacher: str = typer.Option(None, "--retention-teacher", help="Retention trials: hidden (default: teacher not drawn) or visible (drawn, no spring)."),
         step_rate: float = typer.Option(None, "--step-rate", help="Physics steps per second (default 30)."),
         max_steps: int = typer.Option(None, "--max-steps", help="Cap on a trial's steps (default: the episode's length)."),
         noise: str = typer.Option(None, "--noise", help="The learner's view of the target: normal (default, sd 16), uniform, uniform-redraw, none."),
@@ -78,6 +79,7 @@ def register(app: typer.Typer) -> None:
         settings = build_config(
             PlayConfig, config, mode=mode, teacher=teacher, modality=modality, condition=condition, task=task,
             units=units, trials=trials, retention=retention, baseline=False if no_baseline else None,
+            retention_teacher=retention_teacher,
             step_rate=step_rate, max_steps=max_steps, seed=seed, **{"noise.kind": noise, "noise.level": noise_level},
         )
         warn_host(host)
@@ -86,7 +88,7 @@ def register(app: typer.Typer) -> None:
         console.print(f"session {session.subjects.session}: {len(session.plan)} trials at {settings.step_rate:g} steps/s, "
                       f"writing into {escape(str(out))}")
         for role, url in prepared.urls.items():
-            console.print(f"  {role} page: {escape(url)}")
+            console.print(f"  {role} page: {escape(url)}", soft_wrap=True)
         if not no_browser:
             for url in prepared.urls.values():
                 webbrowser.open(url)
@@ -100,5 +102,10 @@ def register(app: typer.Typer) -> None:
         console.print(f"{'stopped' if interrupted else 'session ended'}: {complete} complete and "
                       f"{len(session.ended) - complete} incomplete trial(s) written in {escape(str(out))}; "
                       f"{sum(session.stats.dropped.values())} malformed or excess message(s) dropped")
+        if settings.mode == "learner" and complete:
+            retention = " --retention teacher-hidden" if settings.retention_key == "none-hidden" else ""
+            console.print(f"report on the participants so far: conbots report {escape(str(out))}{retention}")
+        elif complete:
+            console.print(f"the pairs' trials: conbots record-import {escape(str(out / 'recording.csv'))} --out DATASET")
         if interrupted:
             raise typer.Exit(130)

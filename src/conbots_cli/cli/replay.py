@@ -30,7 +30,7 @@ def register(app: typer.Typer) -> None:
         task: str = typer.Option("fc", "--task", help="Run or teacher: the task."),
         episode: int = typer.Option(0, "--episode", help="Run or teacher: the evaluation episode."),
         condition: str = typer.Option(None, "--condition", help="Run: connected or alone (when the learner index has both)."),
-        coupling: str = typer.Option("teacher", "--coupling", help="Run: teacher (guided) or none (retention)."),
+        coupling: str = typer.Option("teacher", "--coupling", help="Run: teacher (guided), none or none-hidden (retention; a play folder's retention trials: none-hidden)."),
         session: str = typer.Option(None, "--session", help="Recording: the session (default: the first)."),
         trial: int = typer.Option(None, "--trial", help="Recording: the trial (default: the session's first)."),
         teacher: str = typer.Option(None, "--teacher", help="A teacher's tracking episode: oracle, an archive .zip or a teacher folder."),
@@ -69,7 +69,7 @@ def register(app: typer.Typer) -> None:
         except OSError as exc:
             raise ConbotsError(f"cannot listen on {host}:{port} ({exc.strerror or exc})") from None
         url = server_mod.page_url(sock, host, {"token": token, "replay": "1"})
-        console.print(f"replay page: {escape(url)}  (Ctrl-C stops)")
+        console.print(f"replay page: {escape(url)}  (Ctrl-C stops)", soft_wrap=True)
         if not no_browser:
             webbrowser.open(url)
         server = server_mod.make_server(server_mod.build_app(token, replay=frames.to_json()))

@@ -7,7 +7,8 @@ trials. Learner mode follows a protocol of game units (``docs/play.md``):
 * units 1 … ``units``: ``trials`` practice trials in the participant's ``condition`` (``connected``:
   the teacher is drawn and the spring acts; ``alone``: the teacher is drawn, no spring — the two
   training conditions of ``board/config.py``), then ``retention`` trials with the teacher and the
-  spring removed.
+  spring removed (``retention_teacher = "hidden"``, the default: the teacher is not drawn; ``"visible"``:
+  drawn but uncoupled, like ``conbots evaluate``'s default retention).
 
 Practice trials play the task's training episodes (``task.episodes("train", 1, seed)``, the
 environments' episodes; FC: the constant offset α = 3 unless ``offset`` says otherwise); retention
@@ -53,6 +54,8 @@ class PlayConfig(StrictModel):
     trials: int = Field(3, ge=1, le=1000, description="practice trials per unit (pair mode: trials in all)")
     retention: int = Field(2, ge=0, le=100, description="learner mode: retention trials after each unit")
     baseline: bool = Field(True, description="learner mode: retention trials before the first unit (unit 0)")
+    retention_teacher: Literal["hidden", "visible"] = Field(
+        "hidden", description="retention trials: the teacher not drawn (hidden, default) or drawn but uncoupled (visible)")
     step_rate: float = Field(DEFAULT_STEP_RATE, gt=0, le=1000, description="physics steps per second")
     max_steps: int | None = Field(None, ge=2, description="cap on a trial's steps (default: the episode's length)")
     noise: NoiseConfig = Field(default_factory=NoiseConfig, description="the learner's view of the target")
@@ -68,6 +71,12 @@ class PlayConfig(StrictModel):
         name = value.strip().upper()
         physics.resolve_stiffness(name)  # ValueError naming the value
         return name
+
+    @property
+    def retention_key(self) -> str:
+        """The score table's ``coupling`` of retention trials: ``none-hidden`` (teacher not drawn) or
+        ``none`` (drawn, uncoupled), the keys ``conbots evaluate`` gives the two retention variants."""
+        return "none-hidden" if self.retention_teacher == "hidden" else "none"
 
     @property
     def stiffness(self) -> physics.Stiffness:
@@ -133,7 +142,8 @@ def trial_plan(config: PlayConfig, task: Task) -> list[TrialPlan]:
     def retain(unit: int) -> None:
         assert retention is not None
         for number, (episode, offsets, seed) in enumerate(zip(retention.episodes, retention.offsets, retention.seeds)):
-            plan.append(TrialPlan(len(plan) + 1, unit, "baseline" if unit == 0 else "retention", False, False, number,
+            visible = config.retention_teacher == "visible"
+            plan.append(TrialPlan(len(plan) + 1, unit, "baseline" if unit == 0 else "retention", False, visible, number,
                                   _cap(episode, config.max_steps), _cap(offsets, config.max_steps), seed))
 
     if retention is not None and config.baseline:

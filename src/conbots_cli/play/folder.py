@@ -10,9 +10,10 @@ Layout of ``OUT`` (one folder for a study; every ``conbots play --out OUT`` adds
     learner mode only, the participants' run (the input of ``conbots report OUT``):
     OUT/manifest.json                      format ``conbots-participant-run``, the config the report reads
     OUT/scores.csv, OUT/scores.parquet     the tidy score table (evaluation/scores.py), a participant per
-                                           ``learner`` index, ``coupling`` teacher (practice) or none (retention)
+                                           ``learner`` index, ``coupling`` teacher (practice) or none-hidden
+                                           (retention, teacher not drawn; ``none`` when it is drawn)
     OUT/participants.csv                   learner index → participant code and condition
-    OUT/paths/<task>-none.npz              the retention paths (learner and teacher), for figures
+    OUT/paths/<task>-none-hidden.npz       the retention paths (learner and teacher), for figures and replay
 
 A trial that ends by a disconnect or Ctrl-C is written with ``complete = false`` on every row and
 listed as incomplete in ``session.json``; it never enters ``recording.csv`` or the scores. Earlier
@@ -201,7 +202,7 @@ def write_participant_run(folder: PlayFolder, tables: Sequence[pa.Table], task: 
 
     One score row per complete trial: ``learner`` is the participant's index (first session first),
     ``unit`` the game unit, ``coupling`` ``teacher`` for practice trials (performance as trained)
-    and ``none`` for baseline and retention trials (teacher and spring removed), ``episode`` the
+    and :attr:`PlayConfig.retention_key` for baseline and retention trials, ``episode`` the
     retention episode's index in the evaluation set (or the practice trial's number in its unit),
     ``steps`` the practice steps the participant had completed by the end of that unit.
     """
@@ -223,14 +224,14 @@ def write_participant_run(folder: PlayFolder, tables: Sequence[pa.Table], task: 
         similarity, distance, learner, teacher, episode = score_trial(table, task)
         unit = int(row0["unit"])
         steps = sum(n for (c, u), n in practice_steps.items() if c == code and u <= unit)
-        coupling = "teacher" if row0["phase"] == "practice" else "none"
+        coupling = "teacher" if row0["phase"] == "practice" else config.retention_key
         row = {"learner": index, "seed": 0, "condition": row0["condition"], "modality": config.modality, "unit": unit,
                "steps": steps, "task": task.name, "episode": int(row0["episode_index"]), "similarity": similarity,
                "distance": distance, "coupling": coupling, "noise": config.noise.kind,
                "noise_level": float(config.noise.effective_level)}
         for name in SCORE_COLUMNS:
             columns[name].append(row[name])
-        if coupling == "none":
+        if coupling != "teacher":
             for name, value in (("learner", index), ("condition", row0["condition"]), ("unit", unit),
                                 ("episode", int(row0["episode_index"])), ("lengths", len(learner)),
                                 ("paths", learner), ("teacher_paths", teacher)):
@@ -239,7 +240,7 @@ def write_participant_run(folder: PlayFolder, tables: Sequence[pa.Table], task: 
     write_score_table(folder.layout, columns)
     if paths["paths"]:
         ordered = [targets.get(i, np.full((1, 2), np.nan)) for i in range(max(targets) + 1)]
-        write_part(folder.layout.paths_dir / f"{task.name}-none.npz", paths_arrays(paths, ordered))
+        write_part(folder.layout.paths_dir / f"{task.name}-{config.retention_key}.npz", paths_arrays(paths, ordered))
     participants = pa.table({"learner": pa.array([i for i, _ in codes.values()], type=pa.int32()),
                              "participant": list(codes), "condition": [c for _, c in codes.values()]})
     write_table_csv(folder.root / "participants.csv", participants)
