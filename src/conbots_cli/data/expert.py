@@ -17,7 +17,6 @@ sibling JSON card with the same stem that describes it for people and tools.
 from __future__ import annotations
 
 import json
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,7 +27,7 @@ from numpy.typing import NDArray
 from conbots_cli.board import physics
 from conbots_cli.board.observation import decode_observation
 from conbots_cli.errors import ConbotsError
-from conbots_cli.runtime.io import atomic_path, sha256_file, write_json_atomic
+from conbots_cli.runtime.io import ZIP_READ_ERRORS, atomic_path, sha256_file, write_json_atomic
 from conbots_cli.runtime.jsonsafe import json_ready
 
 FORMAT_NAME = "conbots.expert-dataset"
@@ -232,8 +231,8 @@ def load_expert_dataset(path: str | Path) -> ExpertDataset:
             synthetic = bool(archive["synthetic"]) if "synthetic" in archive.files else False
     except ConbotsError:
         raise
-    except (ValueError, OSError, zipfile.BadZipFile, EOFError) as exc:
-        raise ConbotsError(f"expert dataset {path}: not a readable .npz ({exc})") from None
+    except ZIP_READ_ERRORS as exc:  # a corrupt deflate stream or CRC, truncation, an encrypted member…
+        raise ConbotsError(f"expert dataset {path}: not a readable .npz ({type(exc).__name__}: {exc})") from None
     check_arrays(f"expert dataset {path}", *(arrays[key] for key in _ARRAY_KEYS), modality)
     metadata: dict[str, Any] = {}
     card_file = card_path(path)

@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 from conbots_cli.board import physics
 from conbots_cli.errors import ConbotsError
 from conbots_cli.data.expert import ExpertDataset
+from conbots_cli.runtime.io import ZIP_READ_ERRORS
 
 MAX_MEMBER_BYTES = 256 * 1024 * 1024
 """Refuse archive members larger than this (uncompressed) instead of reading them into memory."""
@@ -216,8 +217,8 @@ def read_archive_member(path: str | Path, member: str) -> bytes:
             return archive.read(info)
     except ConbotsError:
         raise
-    except (zipfile.BadZipFile, OSError, RuntimeError, NotImplementedError) as exc:
-        raise ConbotsError(f"archive {path}: not a readable zip ({exc})") from None
+    except ZIP_READ_ERRORS as exc:
+        raise ConbotsError(f"archive {path}: member {member!r} is unreadable ({type(exc).__name__}: {exc})") from None
 
 
 def read_archive_data(path: str | Path) -> dict[str, Any]:

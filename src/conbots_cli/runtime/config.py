@@ -6,19 +6,50 @@ the file. Every model forbids unknown keys so that a typo is an error, not a sil
 
 from __future__ import annotations
 
+import types
+import typing
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Annotated, Any, TypeVar
 
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import AllowInfNan, BaseModel, ConfigDict, ValidationError, ValidationInfo, field_validator
 
 from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.io import read_config_file
 
 
-class StrictModel(BaseModel):
-    """Base of every config: unknown keys are errors, values are validated on assignment."""
+FiniteFloat = Annotated[float, AllowInfNan(False)]
+"""A float that must be finite (no ``inf``, ``nan``): what every float of a :class:`StrictModel` is."""
 
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+def _is_number(annotation: Any) -> bool:
+    """Whether a field's annotation is ``int`` or ``float`` (alone or in a union without ``bool``)."""
+    if annotation in (int, float):
+        return True
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        options = typing.get_args(annotation)
+        return bool not in options and any(option in (int, float) for option in options)
+    return False
+
+
+class StrictModel(BaseModel):
+    """Base of every config: unknown keys are errors, values are validated on assignment.
+
+    Numbers are numbers: every float field must be finite (``allow_inf_nan=False``, as
+    :data:`FiniteFloat`; ``a2c.learning_rate = inf`` would otherwise pass ``gt=0`` and break torch
+    mid-run), and ``true``/``false`` is refused where a number is expected (``learners = true``
+    would otherwise count as 1). Ranges are each field's own (``Field(gt=…, le=…)``).
+    """
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_bool_for_a_number(cls, value: Any, info: ValidationInfo) -> Any:
+        if isinstance(value, bool) and info.field_name is not None:
+            field = cls.model_fields.get(info.field_name)
+            if field is not None and _is_number(field.annotation):
+                raise ValueError(f"expected a number, not {str(value).lower()}")
+        return value
 
 
 Model = TypeVar("Model", bound=BaseModel)

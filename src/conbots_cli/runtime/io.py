@@ -8,12 +8,26 @@ import json
 import os
 import shutil
 import tempfile
+import zipfile
+import zlib
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 from conbots_cli.errors import ConbotsError
+
+ZIP_READ_ERRORS: tuple[type[BaseException], ...] = (
+    zipfile.BadZipFile,  # not a zip, a bad CRC
+    zlib.error,  # a corrupt deflate stream
+    EOFError,  # truncated data
+    RuntimeError,  # an encrypted member ("password required")
+    NotImplementedError,  # a compression method zipfile does not know
+    OSError,
+    ValueError,
+)
+"""What reading a member of a zip (an archive, a ``.npz``) raises for a damaged or unusual file:
+callers turn any of these into one line naming the file and member."""
 
 LOCK_FILE = ".lock"
 """The lock file of a folder being written (:func:`conbots_cli.runtime.run_folder.lock_folder`)."""

@@ -28,6 +28,7 @@ Tests and callers that want toy plugins without touching the process's manager u
 
 from __future__ import annotations
 
+import importlib.metadata
 from collections.abc import Sequence
 from typing import Any
 
@@ -66,15 +67,40 @@ def new_plugin_manager(extra_plugins: Sequence[object] = ()) -> pluggy.PluginMan
     return manager
 
 
+def load_entry_points(manager: pluggy.PluginManager, problems: list[str]) -> None:
+    """Register every ``conbots`` entry point that imports; one that fails is skipped and its
+    one-line problem appended to ``problems`` (so one broken third-party plugin does not take the
+    built-in tasks down with it)."""
+    for distribution in importlib.metadata.distributions():
+        for entry in distribution.entry_points:
+            if entry.group != ENTRY_POINT_GROUP or manager.get_plugin(entry.name) is not None or manager.is_blocked(entry.name):
+                continue
+            try:
+                manager.register(entry.load(), name=entry.name)
+            except Exception as exc:  # a third party's import error must not become our traceback
+                first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+                problems.append(f"plugin {entry.name!r} failed to load ({type(exc).__name__}: {first})")
+
+
 _shared_manager: pluggy.PluginManager | None = None
+_shared_problems: list[str] = []
 
 
 def plugin_manager(refresh: bool = False) -> pluggy.PluginManager:
-    """The process's plugin manager (built on first use, rebuilt when ``refresh``)."""
+    """The process's plugin manager (built on first use, rebuilt when ``refresh``). Entry points
+    that fail to import are skipped (:func:`load_entry_points`) and listed by :func:`plugin_problems`."""
     global _shared_manager
     if _shared_manager is None or refresh:
-        _shared_manager = new_plugin_manager()
+        _shared_problems.clear()
+        manager = pluggy.PluginManager(PROJECT_NAME)
+        load_entry_points(manager, _shared_problems)
+        _shared_manager = manager
     return _shared_manager
+
+
+def plugin_problems() -> list[str]:
+    """The one-line problems of the plugins the shared manager skipped (failed imports)."""
+    return list(_shared_problems)
 
 
 def add_hookspecs(manager: pluggy.PluginManager, specs: object) -> None:
@@ -93,18 +119,25 @@ def add_hookspecs(manager: pluggy.PluginManager, specs: object) -> None:
         raise PluginError(f"plugin {plugin!r}: {exc}") from exc
 
 
-def declarations(manager: pluggy.PluginManager, hook_name: str) -> list[tuple[str, list[Any]]]:
+def declarations(
+    manager: pluggy.PluginManager, hook_name: str, problems: list[str] | None = None
+) -> list[tuple[str, list[Any]]]:
     """``(plugin name, declared entries)`` of every plugin implementing the declaration hook
     ``hook_name`` (e.g. ``conbots_tasks``), in registration order: the one loop of the task,
     hypothesis and learner-algorithm registries. The hook's specification must have been added
     (:func:`add_hookspecs`). A hook returning ``None`` declares nothing; one that raises is a
-    :class:`PluginError` naming the plugin."""
+    :class:`PluginError` naming the plugin — or, given ``problems``, that plugin is skipped and
+    the message appended there."""
     declared = []
     for impl in getattr(manager.hook, hook_name).get_hookimpls():
         try:
             entries = list(impl.function() or ())  # None: declares nothing
         except Exception as exc:  # a third party's bug must not become our traceback
-            raise PluginError(f"plugin {impl.plugin_name!r}: {hook_name} failed: {exc}") from exc
+            error = PluginError(f"plugin {impl.plugin_name!r}: {hook_name} failed: {exc}")
+            if problems is None:
+                raise error from exc
+            problems.append(str(error))
+            continue
         declared.append((impl.plugin_name, entries))
     return declared
 
@@ -117,6 +150,8 @@ __all__ = [
     "declarations",
     "hookimpl",
     "hookspec",
+    "load_entry_points",
     "new_plugin_manager",
     "plugin_manager",
+    "plugin_problems",
 ]

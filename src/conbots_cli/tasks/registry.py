@@ -11,6 +11,7 @@ which it adds the task hook specs.
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -20,7 +21,7 @@ import pluggy
 from numpy.typing import NDArray
 
 from conbots_cli.board.physics import BOARD_SIZE
-from conbots_cli.runtime.plugins import PluginError, add_hookspecs, declarations, new_plugin_manager, plugin_manager
+from conbots_cli.runtime.plugins import PluginError, add_hookspecs, declarations, new_plugin_manager, plugin_manager, plugin_problems
 from conbots_cli.tasks.hookspecs import Purpose, Score, TaskFigureInput, TaskHookSpecs, TaskInfo
 
 if TYPE_CHECKING:  # matplotlib is heavy: imported only when a task returns a figure
@@ -129,12 +130,29 @@ def validate_score(result: Any, task: str, plugin: str) -> Score:
     where = f"plugin {plugin!r} (task {task!r})"
     if not isinstance(result, Score):
         raise PluginError(f"{where}: conbots_task_score must return a Score, got {type(result).__name__}")
-    similarity, distance = float(result.similarity), float(result.distance)
+    similarity, distance = _number(result.similarity, "similarity", where), _number(result.distance, "distance", where)
     if not (math.isfinite(similarity) and 0.0 <= similarity <= 1.0):
         raise PluginError(f"{where}: similarity {similarity!r} outside [0, 1]")
     if not (math.isfinite(distance) and distance >= 0.0):
         raise PluginError(f"{where}: distance {distance!r}: expected a finite value >= 0")
-    return Score(similarity, distance, dict(result.details))
+    if not isinstance(result.details, Mapping):
+        raise PluginError(f"{where}: Score details must be a mapping of names to numbers, got {type(result.details).__name__}")
+    details = {str(key): _number(value, f"details[{key!r}]", where) for key, value in result.details.items()}
+    return Score(similarity, distance, details)
+
+
+def _number(value: Any, name: str, where: str) -> float:
+    """``value`` as a float if it is a real number (not a bool, not a string); else PluginError."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise PluginError(f"{where}: {name} {value!r:.40}: expected a number, got {type(value).__name__}")
+    return float(value)
+
+
+def _whole(value: Any, name: str, where: str) -> int:
+    """``value`` if it is a whole number (an int, not a bool); else PluginError."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise PluginError(f"{where}: {name} {value!r:.40}: expected a whole number, got {type(value).__name__}")
+    return int(value)
 
 
 def validate_info(info: Any, plugin: str) -> TaskInfo:
@@ -143,29 +161,44 @@ def validate_info(info: Any, plugin: str) -> TaskInfo:
         raise PluginError(f"plugin {plugin!r}: conbots_tasks must return TaskInfo objects, got {type(info).__name__}")
     if not info.name or info.name != info.name.lower() or not info.name.replace("-", "").replace("_", "").isalnum():
         raise PluginError(f"plugin {plugin!r}: task name {info.name!r}: expected a lowercase identifier")
-    if int(info.evaluation_size) < 1:
+    where = f"plugin {plugin!r}: task {info.name!r}"
+    if _whole(info.evaluation_size, "evaluation_size", where) < 1:
         raise PluginError(f"plugin {plugin!r}: task {info.name!r}: evaluation_size {info.evaluation_size}: expected >= 1")
-    if not 0.0 <= float(info.h3_threshold) <= 1.0:
+    if not 0.0 <= _number(info.h3_threshold, "h3_threshold", where) <= 1.0:
         raise PluginError(f"plugin {plugin!r}: task {info.name!r}: h3_threshold {info.h3_threshold}: expected within [0, 1]")
-    if int(info.h4_convergence_unit) < 0:
+    if _whole(info.h4_convergence_unit, "h4_convergence_unit", where) < 0:
         raise PluginError(f"plugin {plugin!r}: task {info.name!r}: h4_convergence_unit {info.h4_convergence_unit}: expected >= 0")
     return info
 
 
 class TaskRegistry:
-    """All tasks declared by the plugins of ``manager`` (the task hook specs are added to it)."""
+    """All tasks declared by the plugins of ``manager`` (the task hook specs are added to it).
 
-    def __init__(self, manager: pluggy.PluginManager) -> None:
+    ``strict`` (the default, for tests and toy registries): a broken declaration is a
+    :class:`PluginError`. Otherwise (the process's registry, :func:`get_registry`) the broken
+    plugin's tasks are skipped and its one-line problem kept in :attr:`problems`, so one broken
+    third-party plugin does not block ``fc`` and ``wesl``.
+    """
+
+    def __init__(self, manager: pluggy.PluginManager, strict: bool = True) -> None:
         add_hookspecs(manager, TaskHookSpecs)
         self._manager = manager
         self._tasks: dict[str, Task] = {}
-        for name, declared in declarations(manager, "conbots_tasks"):
-            for info in declared:
-                info = validate_info(info, name)
-                if info.name in self._tasks:
-                    other = self._tasks[info.name].plugin
-                    raise PluginError(f"task {info.name!r} is declared by both plugin {other!r} and plugin {name!r}")
-                self._tasks[info.name] = Task(info, name, manager)
+        self.problems: list[str] = []
+        sink = None if strict else self.problems
+        for name, declared in declarations(manager, "conbots_tasks", sink):
+            try:
+                infos = [validate_info(info, name) for info in declared]
+                for info in infos:
+                    if info.name in self._tasks:
+                        other = self._tasks[info.name].plugin
+                        raise PluginError(f"task {info.name!r} is declared by both plugin {other!r} and plugin {name!r}")
+            except PluginError as exc:
+                if strict:
+                    raise
+                self.problems.append(str(exc))
+                continue
+            self._tasks.update({info.name: Task(info, name, manager) for info in infos})
 
     @property
     def names(self) -> list[str]:
@@ -184,7 +217,8 @@ class TaskRegistry:
             return self._tasks[name.lower()]
         except KeyError:
             installed = ", ".join(self.names) or "none"
-            raise PluginError(f"unknown task {name!r}: installed tasks are {installed}") from None
+            skipped = f" ({len(self.problems)} broken plugin(s) skipped: {self.problems[0]})" if self.problems else ""
+            raise PluginError(f"unknown task {name!r}: installed tasks are {installed}{skipped}") from None
 
 
 def make_plugin_manager(extra_plugins: Sequence[object] = ()) -> pluggy.PluginManager:
@@ -203,7 +237,11 @@ def get_registry(refresh: bool = False) -> TaskRegistry:
     ``refresh`` rebuilds both (to see a plugin installed since)."""
     global _default_registry
     if _default_registry is None or refresh:
-        _default_registry = TaskRegistry(plugin_manager(refresh=refresh))
+        registry = TaskRegistry(plugin_manager(refresh=refresh), strict=False)
+        registry.problems[:0] = plugin_problems()
+        for problem in registry.problems:  # reported once per process, the other tasks keep working
+            print(f"warning: {problem}; its tasks are skipped", file=sys.stderr)
+        _default_registry = registry
     return _default_registry
 
 

@@ -19,7 +19,7 @@ import numpy as np
 from conbots_cli.board import physics
 from conbots_cli.data.sax import modality_from_name
 from conbots_cli.errors import ConbotsError
-from conbots_cli.runtime.io import sha256_file
+from conbots_cli.runtime.io import ZIP_READ_ERRORS, sha256_file
 from conbots_cli.teachers.policies import MlpTeacher
 
 ARCHIVE_PARAMETERS: dict[str, str] = {
@@ -55,8 +55,8 @@ def _read_member(archive: zipfile.ZipFile, name: str, where: str) -> bytes:
         raise ConbotsError(f"{where}: member {name!r} is {info.file_size} bytes, more than the {_MAX_MEMBER_BYTES} allowed")
     try:
         return archive.read(name)
-    except (zipfile.BadZipFile, OSError, EOFError, ValueError) as exc:  # CRC errors, truncated data
-        raise ConbotsError(f"{where}: member {name!r} is corrupt ({exc})") from None
+    except ZIP_READ_ERRORS as exc:  # CRC or deflate errors, truncated data, encryption, unknown methods
+        raise ConbotsError(f"{where}: member {name!r} is unreadable ({type(exc).__name__}: {exc})") from None
 
 
 def _archive_hyperparameters(raw: bytes | None) -> dict[str, Any] | None:
@@ -107,8 +107,8 @@ def load_archive_teacher(path: str | Path) -> MlpTeacher:
             data = _read_member(archive, "data", where) if "data" in names else None
     except zipfile.BadZipFile:
         raise ConbotsError(f"{where}: not a zip archive") from None
-    except OSError as exc:
-        raise ConbotsError(f"{where}: unreadable ({exc.strerror or exc})") from None
+    except ZIP_READ_ERRORS as exc:
+        raise ConbotsError(f"{where}: unreadable ({getattr(exc, 'strerror', None) or exc})") from None
 
     arrays: dict[str, np.ndarray] = {}
     inner_where = f"{where}: member 'parameters'"
@@ -135,6 +135,8 @@ def load_archive_teacher(path: str | Path) -> MlpTeacher:
                 arrays[argument] = array
     except zipfile.BadZipFile:
         raise ConbotsError(f"{inner_where}: not a zip of .npy files") from None
+    except ZIP_READ_ERRORS as exc:
+        raise ConbotsError(f"{inner_where}: unreadable ({type(exc).__name__}: {exc})") from None
 
     modality = modality_from_name(path.name)
     stiffness = physics.MODALITIES[modality] if modality else None
