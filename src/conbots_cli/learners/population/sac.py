@@ -143,7 +143,7 @@ class BatchedSAC:
 
     def _critic(self, params: Sequence[Tensor], obs: Tensor, actions: Tensor) -> Tensor:
         """Both critics' Q ``(M, 2, B, 1)`` of observations ``(M, B, 6)`` and actions ``(M, B, 2)``
-        in [−1, 1]; critic layers are stacked ``(M, 2, out, in)``."""
+        in [−1, 1]; critic layers are stacked ``(M, 2, in, out)``."""
         x = torch.cat([obs, actions], dim=-1)
         m, b, width = x.shape
         x = x.unsqueeze(1).expand(m, 2, b, width).reshape(2 * m, b, width)

@@ -3,11 +3,12 @@
 :class:`~conbots_cli.learners.off_policy.OffPolicyLearner` (module docstring of
 :mod:`conbots_cli.learners.off_policy`).
 
-Stacked layouts (N learners first, torch's ``(out, in)`` weight orientation):
+Stacked layouts (N learners first; weights kept transposed, ``(in, out)``, and turned back into
+torch's ``(out, in)`` in states):
 
 * actor, in SB3's ``actor.parameters()`` order: ``latent_pi.<2i>`` (hidden layers),
-  ``mu``, ``log_std`` — weight ``(N, out, in)`` then bias ``(N, out)``;
-* critic and target critic: per layer ``qf<q>.<2k>`` weight ``(N, 2, out, in)`` and bias
+  ``mu``, ``log_std`` — weight ``(N, in, out)`` then bias ``(N, out)``;
+* critic and target critic: per layer ``qf<q>.<2k>`` weight ``(N, 2, in, out)`` and bias
   ``(N, 2, out)`` (q = 0, 1 the twin critics). SB3's ``critic.parameters()`` order is qf0's
   layers then qf1's, so optimizer index i of the critic is ``q · 2L + j`` for stacked tensor j
   (L layers).
@@ -95,43 +96,63 @@ def initial_weights(params: SACConfig, seeds: Sequence[int]) -> dict[str, Any]:
             groups["actor"] = policy.actor.optimizer.state_dict()["param_groups"]
             groups["critic"] = policy.critic.optimizer.state_dict()["param_groups"]
             groups["ent_coef"] = torch.optim.Adam([torch.zeros(1, requires_grad=True)], lr=params.learning_rate).state_dict()["param_groups"]
-    actor = [torch.stack([s[f"actor.{name}"] for s in states]).contiguous() for name in layout.actor_names()]
+    actor = [_stacked(torch.stack([s[f"actor.{name}"] for s in states]), name) for name in layout.actor_names()]
 
     def critic(prefix: str) -> list[Any]:
         return [
-            torch.stack([torch.stack([s[f"{prefix}.{q_name}"] for q_name in (a, b)]) for s in states]).contiguous()
+            _stacked(torch.stack([torch.stack([s[f"{prefix}.{q_name}"] for q_name in (a, b)]) for s in states]), a)
             for a, b in zip(layout.critic_names(0), layout.critic_names(1))
         ]
 
     return {"actor": actor, "critic": critic("critic"), "critic_target": critic("critic_target"), "groups": groups}
 
 
-def _copy(tensor: Any) -> Any:
-    return tensor.detach().clone().contiguous()
+def _stacked(tensor: Any, name: str) -> Any:
+    """A stacked SB3 tensor in the batched layout: weights ``(…, out, in)`` → ``(…, in, out)``."""
+    return (tensor.transpose(-1, -2) if name.endswith("weight") else tensor).contiguous()
 
 
-def _adam_tensors(part: str, adam: StackedAdam, index: int, slices: Sequence[tuple[int, int | None]]) -> dict[str, Any]:
+def _copy(tensor: Any, name: str) -> Any:
+    """One learner's tensor back in SB3's layout (weights ``(out, in)``), a contiguous copy."""
+    return (tensor.detach().transpose(-1, -2) if name.endswith("weight") else tensor.detach()).clone().contiguous()
+
+
+def _put(stacked: Any, pick: tuple[int, ...], value: Any, name: str) -> None:
+    """Write one learner's SB3-layout tensor into the batched layout."""
+    stacked[pick] = value.transpose(-1, -2) if name.endswith("weight") else value
+
+
+def _sb3_shape(stacked: Any, pick: tuple[int, ...], name: str) -> tuple[int, ...]:
+    shape = tuple(stacked[pick].shape)
+    return shape[:-2] + (shape[-1], shape[-2]) if name.endswith("weight") else shape
+
+
+def _adam_tensors(part: str, adam: StackedAdam, index: int, slices: Sequence[Slice]) -> dict[str, Any]:
     """``optimizer.<part>.<i>.<key>`` of learner ``index``: ``slices[i]`` = (stacked tensor, twin
-    critic or None) of SB3 parameter i; nothing before the learner's first step (as torch)."""
+    critic or None, SB3 name) of SB3 parameter i; nothing before the learner's first step (as torch)."""
     steps = int(adam.steps[index])
     if steps == 0:
         return {}
     tensors = {}
-    for i, (k, q) in enumerate(slices):
+    for i, (k, q, name) in enumerate(slices):
         pick = (index,) if q is None else (index, q)
         tensors[f"{OPTIMIZER_PREFIX}{part}.{i}.step"] = torch.tensor(float(steps), dtype=torch.float32)
-        tensors[f"{OPTIMIZER_PREFIX}{part}.{i}.exp_avg"] = _copy(adam.exp_avg[k][pick])
-        tensors[f"{OPTIMIZER_PREFIX}{part}.{i}.exp_avg_sq"] = _copy(adam.exp_avg_sq[k][pick])
+        tensors[f"{OPTIMIZER_PREFIX}{part}.{i}.exp_avg"] = _copy(adam.exp_avg[k][pick], name)
+        tensors[f"{OPTIMIZER_PREFIX}{part}.{i}.exp_avg_sq"] = _copy(adam.exp_avg_sq[k][pick], name)
     return tensors
 
 
-def _slices(sac: BatchedSAC) -> dict[str, list[tuple[int, int | None]]]:
-    """SB3 parameter i of each optimizer → (stacked tensor index, twin critic or None)."""
-    critic_count = len(sac.critic)
+Slice = tuple[int, "int | None", str]
+"""(stacked tensor index, twin critic or None, SB3 parameter name) of one optimizer parameter."""
+
+
+def _slices(sac: BatchedSAC) -> dict[str, list[Slice]]:
+    """SB3 parameter i of each optimizer → its :data:`Slice`."""
+    layout = sac.layout
     return {
-        "actor": [(k, None) for k in range(len(sac.actor))],
-        "critic": [(k, q) for q in (0, 1) for k in range(critic_count)],
-        "ent_coef": [(0, None)],
+        "actor": [(k, None, name) for k, name in enumerate(layout.actor_names())],
+        "critic": [(k, q, name) for q in (0, 1) for k, name in enumerate(layout.critic_names(q))],
+        "ent_coef": [(0, None, "log_ent_coef")],
     }
 
 
@@ -158,14 +179,14 @@ def learner_state(sac: BatchedSAC, index: int) -> LearnerState:
     """Learner ``index``'s state in :class:`~conbots_cli.learners.off_policy.OffPolicyLearner`'s layout."""
     tensors: dict[str, Any] = {}
     for name, stacked, k, q in _policy_entries(sac):
-        tensors[POLICY_PREFIX + name] = _copy(stacked[k][index] if q is None else stacked[k][index, q])
+        tensors[POLICY_PREFIX + name] = _copy(stacked[k][index] if q is None else stacked[k][index, q], name)
     slices = _slices(sac)
     optimizer_card = {}
     for part, adam in _adams(sac).items():
         tensors.update(_adam_tensors(part, adam, index, slices[part]))
         optimizer_card[part] = {"class": "Adam", "param_groups": [json_ready(dict(g)) for g in sac.groups[part]]}
     if sac.ent_adam is not None:
-        tensors[EXTRA_PREFIX + "log_ent_coef"] = _copy(sac.log_ent_coef[index])
+        tensors[EXTRA_PREFIX + "log_ent_coef"] = _copy(sac.log_ent_coef[index], "log_ent_coef")
     replay_tensors, replay_card = sac.replay.state(index)
     tensors.update(replay_tensors)
     card = {
@@ -188,7 +209,7 @@ def _tensor(state: LearnerState, name: str, shape: tuple[int, ...], where: str) 
     return tensor
 
 
-def _load_adam(part: str, adam: StackedAdam, index: int, slices: Sequence[tuple[int, int | None]], state: LearnerState, where: str) -> None:
+def _load_adam(part: str, adam: StackedAdam, index: int, slices: Sequence[Slice], state: LearnerState, where: str) -> None:
     prefix = f"{OPTIMIZER_PREFIX}{part}."
     present = [name for name in state.tensors if name.startswith(prefix)]
     with torch.no_grad():
@@ -198,12 +219,12 @@ def _load_adam(part: str, adam: StackedAdam, index: int, slices: Sequence[tuple[
         adam.steps[index] = 0
         if not present:
             return
-        for i, (k, q) in enumerate(slices):
+        for i, (k, q, name) in enumerate(slices):
             pick = (index,) if q is None else (index, q)
-            shape = tuple(adam.exp_avg[k][pick].shape)
+            shape = _sb3_shape(adam.exp_avg[k], pick, name)
             step = _tensor(state, f"{prefix}{i}.step", (), where)
-            adam.exp_avg[k][pick] = _tensor(state, f"{prefix}{i}.exp_avg", shape, where)
-            adam.exp_avg_sq[k][pick] = _tensor(state, f"{prefix}{i}.exp_avg_sq", shape, where)
+            _put(adam.exp_avg[k], pick, _tensor(state, f"{prefix}{i}.exp_avg", shape, where), name)
+            _put(adam.exp_avg_sq[k], pick, _tensor(state, f"{prefix}{i}.exp_avg_sq", shape, where), name)
             adam.steps[index] = int(step.item())
     expected = {f"{prefix}{i}.{key}" for i in range(len(slices)) for key in ADAM_KEYS}
     if set(present) != expected:
@@ -221,7 +242,7 @@ def load_learner_state(sac: BatchedSAC, index: int, state: LearnerState, where: 
     with torch.no_grad():
         for name, stacked, k, q in entries:
             pick = (index,) if q is None else (index, q)
-            stacked[k][pick] = _tensor(state, POLICY_PREFIX + name, tuple(stacked[k][pick].shape), where)
+            _put(stacked[k], pick, _tensor(state, POLICY_PREFIX + name, _sb3_shape(stacked[k], pick, name), where), name)
     adams = _adams(sac)
     info = state.card.get("optimizers") or {}
     if sorted(info) != sorted(adams):
