@@ -16,6 +16,8 @@ from typing import Any
 from pydantic import BaseModel, create_model
 from pydantic.fields import FieldInfo
 
+from conbots_cli.errors import ConbotsError
+from conbots_cli.learners.population import has_population
 from conbots_cli.learners.protocol import BatchPolicy, Learner, LearnerAlgorithm
 
 
@@ -54,6 +56,16 @@ class NamedAlgorithm:
 
     def batch_policy(self, states: Sequence[Mapping[str, Any]]) -> BatchPolicy:
         return self.base.batch_policy(states)
+
+    def population_supports(self, params: BaseModel) -> bool:
+        """Whether the base has a batched implementation for ``params`` (population training)."""
+        return has_population(self.base, params)
+
+    def population(self, params: BaseModel, init_seeds: Sequence[int]) -> Any:
+        """The base's batched learners (:mod:`conbots_cli.learners.population`)."""
+        if not has_population(self.base, params):
+            raise ConbotsError(f"learner algorithm {self.name!r} has no batched implementation: use --engine sb3")
+        return self.base.population(params, init_seeds)  # type: ignore[attr-defined]
 
 
 def named_algorithm(name: str, base: LearnerAlgorithm, description: str, **defaults: Any) -> NamedAlgorithm:

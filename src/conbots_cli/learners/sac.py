@@ -121,6 +121,18 @@ class SACAlgorithm:
     def batch_policy(self, states: Sequence[Mapping[str, Any]]) -> SquashedPolicy:
         return SquashedPolicy.from_state_dicts([policy_arrays(state) for state in states], SAC_ACTOR_HIDDEN, "actor.mu")
 
+    def population_supports(self, params: SACConfig) -> bool:
+        """The batched engine implements every SAC setting of :class:`SACConfig`."""
+        return True
+
+    def population(self, params: SACConfig, init_seeds: Sequence[int]) -> Any:
+        """The batched learners (:class:`conbots_cli.learners.population.sac.BatchedSAC`), the same
+        initial weights as :meth:`build` for each seed."""
+        # imported here: that module imports this one, and torch (the CLI starts without it)
+        from conbots_cli.learners.population.sac import BatchedSAC
+
+        return BatchedSAC(params, init_seeds)
+
 
 SAC_ALGORITHM = SACAlgorithm()
 
