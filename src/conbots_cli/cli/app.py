@@ -67,10 +67,11 @@ from conbots_cli.cli import report as _report  # noqa: E402
 from conbots_cli.cli import reproduce as _reproduce  # noqa: E402
 from conbots_cli.cli import robustness as _robustness  # noqa: E402
 from conbots_cli.cli import algos as _algos  # noqa: E402
+from conbots_cli.cli import plot as _plot  # noqa: E402
 from conbots_cli.cli import play as _play  # noqa: E402
 from conbots_cli.cli import replay as _replay  # noqa: E402
 
-for _module in (_tasks, _record_import, _train_teacher, _train_learner, _evaluate, _report, _reproduce, _robustness, _algos, _play, _replay):
+for _module in (_tasks, _record_import, _train_teacher, _train_learner, _evaluate, _report, _reproduce, _robustness, _algos, _plot, _play, _replay):
     _module.register(app)
 
 

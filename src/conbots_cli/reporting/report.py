@@ -27,7 +27,9 @@ reports, the per-learner matrices, the paper's numbers) and ``figures/*.png``:
 ``learning-curves-<task>.png`` (the paper's Figure 2, one panel per modality present, unit 0 and
 the reference lines included) and ``<task>.png`` for a task whose plugin draws its own figure
 through the ``conbots_task_figure`` hook (WESL: the paper's Figure 3, learning curve and letters),
-for the first section; the guided section's after a retention one end in ``-guided``.
+for the first section; the guided section's after a retention one end in ``-guided``; the
+appendix's ``training-teacher.png`` and ``training-learners.png`` (:mod:`.training_curves`) when
+the run has training logs.
 
 Robustness: :func:`conbots_cli.reporting.sections.robustness.robustness_section` renders an
 optional section when a robustness results table is present (``RUN/robustness/scores.parquet`` or
@@ -65,6 +67,7 @@ from conbots_cli.reporting.sections.paper import paper_section
 from conbots_cli.reporting.sections.provenance import QUALITY_CARD, provenance_section, teacher_text
 from conbots_cli.reporting.sections.robustness import ROBUSTNESS_DIR, find_robustness, robustness_section
 from conbots_cli.reporting.task_analysis import CONDITION_NAMES, TaskAnalysis, analyse_task
+from conbots_cli.reporting.training_curves import write_training_figures
 from conbots_cli.runtime.io import write_json_atomic, write_text_atomic
 from conbots_cli.runtime.jsonsafe import json_ready
 from conbots_cli.tasks import get_registry, get_task
@@ -225,6 +228,23 @@ def _robustness(scores: RunScores, robustness: str | Path | None, equal_var: boo
     return section
 
 
+def training_appendix(run: Path, fig_dir: Path) -> list[Block]:
+    """The appendix "Training curves": the teacher's and the learners' training logs drawn by
+    :func:`conbots_cli.reporting.training_curves.write_training_figures` (``conbots plot``), or why not."""
+    figures = write_training_figures(run, fig_dir)
+    blocks: list[Block] = [Heading(2, "Appendix: training curves")]
+    if figures.teacher is not None:
+        blocks.append(Image(figures.teacher, "The teacher's training, one point per iteration: its tracking similarity on "
+                            "FC episodes, the GAIL reward, the discriminator and the policy's spread (metrics.jsonl)."))
+    if figures.learners is not None:
+        blocks.append(Image(figures.learners, "The learners' training logs (training.csv): one thin line per learner, "
+                            "the condition's median bold, a running mean over a few updates; dotted lines end the game "
+                            "units. Losses are the algorithm's own (A2C: policy and value; SAC: actor and critic)."))
+    if figures.notes:
+        blocks.append(Bullets(tuple(f"note: {note}" for note in figures.notes)))
+    return blocks
+
+
 def build_report(
     run: str | Path,
     out: str | Path | None = None,
@@ -305,6 +325,8 @@ def build_report(
     robust_blocks, robust_data = _robustness(scores, robustness, equal_var, say)
     blocks += robust_blocks
     blocks += provenance_section(scores, options)
+    say("training curves")
+    blocks += training_appendix(scores.root, fig_dir)
     blocks = without_nan(blocks)
     figure_files = [b.path for b in blocks if isinstance(b, Image)]
 
