@@ -77,7 +77,9 @@ def test_config_validation():
         build_config(LearnerRunConfig, None, learners=0)
     data = LearnerRunConfig().to_data()
     assert "connected" not in data["env"]
-    assert LearnerRunConfig.model_validate(data) == LearnerRunConfig()
+    # the data names the resolved engine (batched for a2c) where the default config says auto
+    assert data["engine"] == "batched" and LearnerRunConfig.model_validate(data).to_data() == data
+    assert LearnerRunConfig.model_validate(data) == LearnerRunConfig(engine="batched")
 
 
 def test_snapshot_holds_policy_and_optimizer_state(tmp_path):
@@ -116,7 +118,8 @@ def test_snapshot_holds_policy_and_optimizer_state(tmp_path):
         snapshots.load_state(stem)
 
 
-TINY = dict(learners=1, units=3, steps_per_unit=50, conditions=("connected",))
+TINY = dict(learners=1, units=3, steps_per_unit=50, conditions=("connected",), engine="sb3")
+"""A tiny run of the SB3 engine (the batched engine's runs: tests/learners/population/)."""
 
 
 def weights_of(run: Path) -> dict[str, str]:

@@ -121,10 +121,13 @@ def test_a2c_is_built_in_and_unknown_names_are_refused():
 
 
 def test_a2c_run_data_is_unchanged_by_the_algo_field():
-    data = LearnerRunConfig.model_validate({"a2c": {"n_steps": 10}}).to_data()
-    assert "algo" not in data and "hyperparameters" not in data and data["a2c"]["n_steps"] == 10
+    data = LearnerRunConfig.model_validate({"a2c": {"n_steps": 10}, "engine": "sb3"}).to_data()
+    assert "algo" not in data and "hyperparameters" not in data and "engine" not in data and data["a2c"]["n_steps"] == 10
     assert list(data)[-1] == "a2c"  # where runs made before the registry have it
     assert LearnerRunConfig.model_validate(data).params.n_steps == 10
+    # the batched engine (the default for a2c) adds only its name, after the table
+    batched = LearnerRunConfig.model_validate({"a2c": {"n_steps": 10}}).to_data()
+    assert batched == {**data, "engine": "batched"}
 
 
 def test_a_plugin_algorithm_is_trained_resumed_and_evaluated(toy_plugin, tmp_path):

@@ -88,6 +88,7 @@ def register(app: typer.Typer) -> None:
         config: Path | None = typer.Option(None, "--config", help="Run config file (TOML, YAML or JSON); flags override it."),
         teacher: str | None = typer.Option(None, "--teacher", help="oracle (default), a teacher archive .zip or a teacher directory."),
         algo: str | None = typer.Option(None, "--algo", help="Learner algorithm (default a2c, the paper's); `conbots algos` lists them."),
+        engine: str | None = typer.Option(None, "--engine", help="batched (all learners of a worker in one batched step), sb3 (one by one) or auto (default: batched when the algorithm has it; a resumed run keeps its engine)."),
         modality: str | None = typer.Option(None, "--modality", help="Coupling modality HH, LL, HL or LH (default LH)."),
         learners: int | None = typer.Option(None, "--learners", help="Learners (seeds) per condition (default 10)."),
         units: int | None = typer.Option(None, "--units", help="Game units (default 7)."),
@@ -109,6 +110,7 @@ def register(app: typer.Typer) -> None:
             **{
                 "teacher": teacher,
                 "algo": algo,
+                "engine": engine,
                 "env.coupling.modality": modality,
                 "learners": learners,
                 "units": units,

@@ -182,6 +182,18 @@ class A2CAlgorithm:
     def batch_policy(self, states: Sequence[Mapping[str, Any]]) -> MeanPolicy:
         return MeanPolicy.from_state_dicts([policy_arrays(state) for state in states])
 
+    def population_supports(self, params: A2CConfig) -> bool:
+        """The batched engine implements RMSprop (SB3's default) only."""
+        return bool(params.use_rms_prop)
+
+    def population(self, params: A2CConfig, init_seeds: Sequence[int]) -> Any:
+        """The batched learners (:class:`conbots_cli.learners.population.a2c.BatchedA2C`), the same
+        initial weights as :meth:`build` for each seed."""
+        # imported here: that module imports this one, and torch (the CLI starts without it)
+        from conbots_cli.learners.population.a2c import BatchedA2C
+
+        return BatchedA2C(params, init_seeds)
+
 
 A2C_ALGORITHM = A2CAlgorithm()
 

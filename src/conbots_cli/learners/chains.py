@@ -33,7 +33,7 @@ from conbots_cli.board.envs import LearnerEnv
 from conbots_cli.errors import ConbotsError
 from conbots_cli.learners import snapshots
 from conbots_cli.learners.config import LearnerRunConfig
-from conbots_cli.learners.protocol import Learner
+from conbots_cli.learners.protocol import Learner, LearnerState
 from conbots_cli.learners.seeds import derive_seed, torch_threads
 from conbots_cli.runtime import runs
 from conbots_cli.runtime.training_log import LOG_FILE, TENSORBOARD_DIR, TrainingLog
@@ -166,23 +166,34 @@ class ChainResult:
     seconds: list[float] = field(default_factory=list)
 
 
-def _save_unit(job: ChainJob, learner: Learner, unit: int, unit_steps: int, seconds: float, seeds: dict[str, int]) -> None:
-    """Write the snapshot of ``learner`` after ``unit`` with the run's card fields."""
-    config = LearnerRunConfig.model_validate(job.config)
-    state = learner.state()
-    init_seed = derive_seed(config.seed, job.learner, job.condition, 0, "init", config.paired_seeds)
+def save_unit_snapshot(
+    run_dir: str, config_data: dict[str, Any], learner: int, condition: str, unit: int, state: LearnerState,
+    unit_steps: int, seconds: float, seeds: dict[str, int],
+) -> None:
+    """Write ``state`` (a learner's state after ``unit``) as the snapshot of (``learner``,
+    ``condition``, ``unit``) with the run's card fields (either engine)."""
+    config = LearnerRunConfig.model_validate(config_data)
+    init_seed = derive_seed(config.seed, learner, condition, 0, "init", config.paired_seeds)
     card = {
-        "learner": job.learner,
-        "condition": job.condition,
+        "learner": learner,
+        "condition": condition,
         "unit": unit,
-        "steps": int(state.card.get("steps", learner.steps)),
+        "steps": int(state.card.get("steps", 0)),
         "unit_steps": unit_steps,
         "updates": int(state.card.get("updates", 0)),
         "seeds": {"run": config.seed, "init": init_seed, **seeds},
         "timings": {"train_seconds": round(seconds, 3), "saved": runs.now_iso()},
-        "config_digest": runs.config_digest(job.config),
+        "config_digest": runs.config_digest(config_data),
     }
-    snapshots.save_snapshot(runs.RunLayout(Path(job.run_dir)).snapshot_stem(job.learner, job.condition, unit), state, card)
+    snapshots.save_snapshot(runs.RunLayout(Path(run_dir)).snapshot_stem(learner, condition, unit), state, card)
+
+
+def _save_unit(job: ChainJob, learner: Learner, unit: int, unit_steps: int, seconds: float, seeds: dict[str, int]) -> None:
+    """Write the snapshot of ``learner`` after ``unit`` with the run's card fields."""
+    state = learner.state()
+    if "steps" not in state.card:
+        state.card["steps"] = learner.steps
+    save_unit_snapshot(job.run_dir, job.config, job.learner, job.condition, unit, state, unit_steps, seconds, seeds)
 
 
 def accepts_log(learner: Learner) -> bool:
@@ -254,6 +265,7 @@ __all__ = [
     "chain_work",
     "iter_chains",
     "make_env",
+    "save_unit_snapshot",
     "snapshot_matches",
     "train_chain",
 ]

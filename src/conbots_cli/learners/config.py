@@ -13,17 +13,26 @@ hyper-parameter model); only the chosen algorithm's table, with every default fi
 the run (:meth:`LearnerRunConfig.to_data`, the manifest and the config digest). ``algo`` is left out
 of that data when it is the default, so runs made before the field existed keep their digest and
 resume.
+
+``engine`` says how the learners train: ``"batched"`` (population training,
+:mod:`conbots_cli.learners.population`: every learner of a worker in one batched step), ``"sb3"``
+(one learner at a time through stable-baselines3) or ``"auto"`` (the default: batched when the
+algorithm has a batched implementation, :func:`~conbots_cli.learners.population.has_population`,
+else sb3). The data says ``engine = "batched"`` for a batched run and nothing for an sb3 run, so
+runs made before the field existed (sb3) keep their digest; resuming such a run with ``auto``
+keeps its engine (:func:`conbots_cli.learners.training.train_run`).
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import BaseModel, Field, PrivateAttr, ValidationError, field_validator, model_validator
 
 from conbots_cli.board.config import CONDITIONS, ConditionName, EnvConfig
 from conbots_cli.errors import ConbotsError
 from conbots_cli.learners.a2c import A2CConfig
+from conbots_cli.learners.population import has_population
 from conbots_cli.learners.protocol import LearnerAlgorithm
 from conbots_cli.learners.registry import BUILTIN_ALGORITHMS, DEFAULT_ALGORITHM, algorithms, get_algorithm
 from conbots_cli.runtime.config import StrictModel, describe_validation_error
@@ -41,6 +50,7 @@ class AlgorithmChoice(StrictModel):
 
     algo: str = Field(DEFAULT_ALGORITHM, description="the learner algorithm (conbots_cli.learners.registry)")
     hyperparameters: dict[str, dict[str, Any]] = Field(default_factory=dict)
+    engine: Literal["auto", "batched", "sb3"] = Field("auto", description="batched, sb3 or auto (module docstring)")
     _params: BaseModel | None = PrivateAttr(default=None)
 
     @model_validator(mode="before")
@@ -87,13 +97,25 @@ class AlgorithmChoice(StrictModel):
                 self._params = model
         if tables != self.hyperparameters:
             object.__setattr__(self, "hyperparameters", tables)  # normalised, without re-validating
+        if self.engine == "batched" and not has_population(self.algorithm, self.params):
+            raise ValueError(f"engine 'batched': learner algorithm {self.algo!r} has no batched implementation for these settings (use engine 'sb3')")
         return self
 
+    @property
+    def engine_name(self) -> str:
+        """The engine that trains: ``"batched"`` or ``"sb3"`` (``auto`` resolved, module docstring)."""
+        if self.engine != "auto":
+            return self.engine
+        return "batched" if has_population(self.algorithm, self.params) else "sb3"
+
     def algorithm_data(self) -> dict[str, Any]:
-        """``{"algo": name}`` when not the default, then ``{name: the chosen table}``: the part of
-        a config's data that says which learner runs (only the chosen table counts)."""
+        """``{"algo": name}`` when not the default, then ``{name: the chosen table}``, then
+        ``{"engine": "batched"}`` for a batched run: the part of a config's data that says which
+        learner runs and how (only the chosen table counts; an sb3 run writes no engine)."""
         data: dict[str, Any] = {} if self.algo == DEFAULT_ALGORITHM else {"algo": self.algo}
         data[self.algo] = dict(self.hyperparameters[self.algo])
+        if self.engine_name == "batched":
+            data["engine"] = "batched"
         return data
 
     @property
@@ -171,7 +193,7 @@ class LearnerRunConfig(AlgorithmChoice):
         """The config as plain JSON data (for the manifest): without the unused ``env.connected``,
         with the chosen algorithm's table only, as a top-level key named after it, and ``algo``
         only when it is not the default (module docstring)."""
-        data = self.model_dump(mode="json", exclude={"env": {"connected"}, "algo": True, "hyperparameters": True})
+        data = self.model_dump(mode="json", exclude={"env": {"connected"}, "algo": True, "hyperparameters": True, "engine": True})
         return {**data, **self.algorithm_data()}
 
     @property

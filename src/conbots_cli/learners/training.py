@@ -2,8 +2,10 @@
 
 :func:`train_run` validates the task and the teacher, writes the run's manifest (refusing a folder
 made with another config unless ``--force``), lists the unfinished chains
-(:func:`conbots_cli.learners.chains.chain_work`) and trains them over worker processes
-(:func:`conbots_cli.learners.chains.train_chain`). The pieces live in their own modules:
+(:func:`conbots_cli.learners.chains.chain_work`) and trains them over worker processes: with the
+``batched`` engine one population per worker (:mod:`conbots_cli.learners.population.engine`), with
+``sb3`` one chain at a time (:func:`conbots_cli.learners.chains.train_chain`). The pieces live in
+their own modules:
 
 * :mod:`conbots_cli.learners.config` — the run config (:class:`LearnerRunConfig`, ``algo`` and the
   per-algorithm hyper-parameter tables);
@@ -27,6 +29,7 @@ from typing import Any
 
 from conbots_cli.learners.chains import ChainJob, chain_work, train_chain
 from conbots_cli.learners.config import LearnerRunConfig
+from conbots_cli.learners.population.engine import population_jobs, train_population
 from conbots_cli.learners.seeds import chain_seeds
 from conbots_cli.learners.units import training_episode_length, unit_plan
 from conbots_cli.runtime import runs
@@ -86,6 +89,18 @@ def build_manifest(config: LearnerRunConfig, teacher: Mapping[str, Any]) -> dict
     }
 
 
+def resolve_engine(layout: runs.RunLayout, config: LearnerRunConfig, force: bool) -> str:
+    """The engine of a run: the config's when set; with ``auto``, the one the run's manifest says
+    (an existing run resumes with its engine; no ``engine`` there means sb3) unless ``force``,
+    else :attr:`~conbots_cli.learners.config.AlgorithmChoice.engine_name`."""
+    if config.engine != "auto":
+        return config.engine
+    manifest = None if force else runs.read_manifest(layout)
+    if manifest is not None and isinstance(manifest.get("config"), dict):
+        return "batched" if manifest["config"].get("engine") == "batched" else "sb3"
+    return config.engine_name
+
+
 def train_run(
     run_dir: str | Path,
     config: LearnerRunConfig,
@@ -107,7 +122,7 @@ def train_run(
     get_task(config.env.task)
     layout = runs.RunLayout(Path(run_dir))
     teacher = teacher_identity(config.teacher)
-    config = config.model_copy(update={"teacher": teacher["spec"]})
+    config = config.model_copy(update={"teacher": teacher["spec"], "engine": resolve_engine(layout, config, force)})
     manifest = build_manifest(config, teacher)
     runs.prepare_run(layout, manifest, force)
     granularity = config.algorithm.unit_granularity(config.params)
@@ -130,7 +145,14 @@ def train_run(
     ]
     total = len(work) * (config.units - config.first_unit + 1)
     pending = sum(w.pending_units for w in work)
-    if executor is not None:
+    if config.engine == "batched":
+        shares = population_jobs(jobs, getattr(executor, "workers", workers) if executor is not None else workers)
+        if executor is not None:
+            grouped = run_ordered(executor, train_population, shares, on_event)
+        else:
+            grouped = runs.run_jobs(train_population, shares, workers, on_event)
+        results = [result for group in grouped for result in group]
+    elif executor is not None:
         results = run_ordered(executor, train_chain, jobs, on_event)
     else:
         results = runs.run_jobs(train_chain, jobs, workers, on_event)
@@ -139,4 +161,4 @@ def train_run(
     return TrainSummary(layout.root, total, total - pending, trained, seconds, notes)
 
 
-__all__ = ["TrainSummary", "build_manifest", "teacher_identity", "train_run"]
+__all__ = ["TrainSummary", "build_manifest", "resolve_engine", "teacher_identity", "train_run"]

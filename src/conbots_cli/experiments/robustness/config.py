@@ -215,7 +215,7 @@ class RobustnessConfig(AlgorithmChoice):
         ``task_options`` when there are none, and with ``algo`` only when it is not the default and
         the chosen algorithm's table only (:meth:`AlgorithmChoice.algorithm_data`), so grids made
         before these fields keep their digest."""
-        excluded: set[str] = {"algo", "hyperparameters"} | (set() if self.task_options else {"task_options"})
+        excluded: set[str] = {"algo", "hyperparameters", "engine"} | (set() if self.task_options else {"task_options"})
         return {**self.model_dump(mode="json", exclude=excluded), **self.algorithm_data()}
 
     def resolved(self) -> RobustnessConfig:

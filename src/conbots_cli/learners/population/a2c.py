@@ -62,6 +62,7 @@ _HIDDEN = {
     "value": re.compile(r"^mlp_extractor\.value_net\.(\d+)\.weight$"),
 }
 OBSERVATION_SPACE = spaces.Box(0.0, 1.0, shape=(6,), dtype=np.float32)
+ACTION_LIMIT = np.float32(physics.ACTION_LIMIT)
 ACTION_SPACE = spaces.Box(-physics.ACTION_LIMIT, physics.ACTION_LIMIT, shape=(2,), dtype=np.float32)
 
 
@@ -121,15 +122,18 @@ class BatchedA2C:
         policies = [initial_policy(params, seed) for seed in init_seeds]
         self.names = [name for name, _ in policies[0].named_parameters()]
         self.param_groups = [json_ready(dict(group)) for group in policies[0].optimizer.state_dict()["param_groups"]]
-        self.weights = {
-            name: torch.stack([dict(p.named_parameters())[name].detach() for p in policies]).clone().requires_grad_(True)
-            for name in self.names
-        }
-        self.square_avg = {name: torch.zeros_like(tensor) for name, tensor in self.weights.items()}
+        self.shapes = {name: tuple(p.shape) for name, p in policies[0].named_parameters()}
+        # one leaf tensor (N, *shape) per SB3 parameter, in SB3's parameter (= optimizer) order
+        self.leaves = [
+            torch.stack([p.detach() for p in params_of]).clone().requires_grad_(True)
+            for params_of in zip(*(policy.parameters() for policy in policies))
+        ]
+        self.square_avg = [torch.zeros_like(leaf) for leaf in self.leaves]
         self.optimizer_steps = np.zeros(len(init_seeds), dtype=np.int64)
         self.steps = np.zeros(len(init_seeds), dtype=np.int64)
         self.updates = np.zeros(len(init_seeds), dtype=np.int64)
         self.layers = {part: self._layer_names(part) for part in ("policy", "value")}
+        self._frozen = {name: leaf.detach() for name, leaf in zip(self.names, self.leaves)}  # share the storage
 
     def _layer_names(self, part: str) -> list[str]:
         hidden = sorted((int(m.group(1)), name[: -len(".weight")]) for name in self.names if (m := _HIDDEN[part].match(name)))
@@ -141,25 +145,31 @@ class BatchedA2C:
 
     # -- forward passes ------------------------------------------------------------------------
 
-    def _mlp(self, x: torch.Tensor, part: str) -> torch.Tensor:
-        """The policy's (``part`` "policy": action means) or value's network on ``x`` ``(N, B, 6)``
-        → ``(N, B, out)``: tanh after every layer but the last."""
+    def _mlp(self, weights: dict[str, torch.Tensor], x: torch.Tensor, part: str) -> torch.Tensor:
+        """The policy's (``part`` "policy": action means) or value's network with ``weights``
+        (:meth:`_views`) on ``x`` ``(N, B, 6)`` → ``(N, B, out)``: tanh after every layer but the last."""
         layers = self.layers[part]
         for index, name in enumerate(layers):
-            w, b = self.weights[name + ".weight"], self.weights[name + ".bias"]
+            w, b = weights[name + ".weight"], weights[name + ".bias"]
             x = torch.baddbmm(b.unsqueeze(1), x, w.transpose(1, 2))
             if index < len(layers) - 1:
                 x = torch.tanh(x)
         return x
 
-    def _std(self, mean: torch.Tensor) -> torch.Tensor:
+    @staticmethod
+    def _std(weights: dict[str, torch.Tensor], mean: torch.Tensor) -> torch.Tensor:
         """SB3's ``ones_like(mean) · exp(log_std)`` ``(N, B, 2)``."""
-        return torch.ones_like(mean) * self.weights["log_std"].exp().unsqueeze(1)
+        return torch.ones_like(mean) * weights["log_std"].exp().unsqueeze(1)
+
+    @property
+    def weights(self) -> dict[str, torch.Tensor]:
+        """The parameters by SB3 name, each ``(N, *shape)`` (sharing the leaves' storage, no gradients)."""
+        return self._frozen
 
     def values(self, observations: NDArray[np.float32]) -> torch.Tensor:
         """V of observations ``(N, 6)`` → ``(N,)`` float32, without gradients."""
         with torch.no_grad():
-            return self._mlp(torch.from_numpy(np.ascontiguousarray(observations)).unsqueeze(1), "value")[:, 0, 0]
+            return self._mlp(self._frozen, torch.from_numpy(np.ascontiguousarray(observations)).unsqueeze(1), "value")[:, 0, 0]
 
     # -- one unit ------------------------------------------------------------------------------
 
@@ -210,13 +220,16 @@ class BatchedA2C:
             "values": np.zeros((n_steps, count), dtype=np.float32),
         }
         dones = np.zeros(count, dtype=bool)
+        weights = self._frozen
+        with torch.no_grad():
+            std = weights["log_std"].exp()  # (N, 2); SB3's ones_like(mean) * exp(log_std) has these values
         for t in range(n_steps):
             with torch.no_grad():
                 x = torch.from_numpy(observations).unsqueeze(1)
-                mean = self._mlp(x, "policy")
-                values = self._mlp(x, "value")[:, 0, 0]
-                actions = (noise[t].unsqueeze(1) * self._std(mean) + mean)[:, 0, :].numpy()
-            new_observations, reward, terminated, truncated, final = board.step(np.clip(actions, ACTION_SPACE.low, ACTION_SPACE.high))
+                mean = self._mlp(weights, x, "policy")[:, 0, :]
+                values = self._mlp(weights, x, "value")[:, 0, 0]
+                actions = (noise[t] * std + mean).numpy()
+            new_observations, reward, terminated, truncated, final = board.step(np.minimum(np.maximum(actions, -ACTION_LIMIT), ACTION_LIMIT))
             rewards = reward.astype(np.float32)
             bootstrap = truncated & ~terminated
             if bootstrap.any():  # SB3's timeout bootstrap: reward += gamma * V(terminal observation)
@@ -244,9 +257,10 @@ class BatchedA2C:
         ``value_loss``, ``entropy_loss``) on a batch: observations ``(N, B, 6)``, actions
         ``(N, B, 2)``, advantages and returns ``(N, B)``; with gradients."""
         params = self.params
-        mean = self._mlp(observations, "policy")
-        values = self._mlp(observations, "value")[..., 0]
-        std = self._std(mean)
+        weights = dict(zip(self.names, self.leaves))
+        mean = self._mlp(weights, observations, "policy")
+        values = self._mlp(weights, observations, "value")[..., 0]
+        std = self._std(weights, mean)
         var = std**2
         log_prob = (-((actions - mean) ** 2) / (2 * var) - std.log() - LOG_SQRT_2PI).sum(dim=-1)
         if params.normalize_advantage:
@@ -262,27 +276,31 @@ class BatchedA2C:
 
     def gradients(self, batch: Sequence[torch.Tensor]) -> list[torch.Tensor]:
         """The gradients of every learner's loss on ``batch`` (as :meth:`losses`), clipped to
-        ``max_grad_norm`` per learner as ``clip_grad_norm_`` clips a policy's; in :attr:`names`
-        order, each ``(N, *shape)``."""
+        ``max_grad_norm`` per learner as ``clip_grad_norm_`` clips a policy's (the norm of the
+        parameters' norms); in :attr:`names` order, each ``(N, *shape)``."""
         loss = self.losses(*batch)["loss"]
-        leaves = [self.weights[name] for name in self.names]
-        grads = list(torch.autograd.grad(loss.sum(), leaves))
-        count = self.count
-        norms = torch.stack([torch.linalg.vector_norm(g.reshape(count, -1), 2, dim=1) for g in grads], dim=1)
+        grads = list(torch.autograd.grad(loss.sum(), self.leaves))
+        coef = self._clip_coefficients(grads)
+        return [g.mul_(coef.view(self.count, *([1] * (g.dim() - 1)))) for g in grads]
+
+    def _clip_coefficients(self, grads: Sequence[torch.Tensor]) -> torch.Tensor:
+        """``clip_grad_norm_``'s factor per learner ``(N,)``: max_norm / (‖(‖g_i‖)_i‖ + 1e−6), at most 1."""
+        norms = torch.stack([torch.linalg.vector_norm(g.reshape(self.count, -1), 2, dim=1) for g in grads], dim=1)
         total = torch.linalg.vector_norm(norms, 2, dim=1)
-        coef = torch.clamp(self.params.max_grad_norm / (total + 1e-6), max=1.0)
-        return [g * coef.view(count, *([1] * (g.dim() - 1))) for g in grads]
+        return torch.clamp(self.params.max_grad_norm / (total + 1e-6), max=1.0)
 
     def update(self, observations: NDArray[np.float32], actions: NDArray[np.float32], advantages: NDArray[np.float32], returns: NDArray[np.float32]) -> None:
-        """One A2C update of every learner on its (shuffled) rollout: arrays ``(N, B, …)``."""
+        """One A2C update of every learner on its (shuffled) rollout: arrays ``(N, B, …)``;
+        RMSprop element by element as torch's single-tensor implementation (``_foreach`` ops: on
+        the CPU a loop over the same per-tensor kernels)."""
         batch = [torch.from_numpy(np.ascontiguousarray(a)) for a in (observations, actions, advantages, returns)]
         grads = self.gradients(batch)
-        lr, eps = float(self.params.learning_rate), float(self.params.rms_prop_eps)
         with torch.no_grad():
-            for name, grad in zip(self.names, grads):
-                square_avg = self.square_avg[name]
-                square_avg.mul_(RMSPROP_ALPHA).addcmul_(grad, grad, value=1 - RMSPROP_ALPHA)
-                self.weights[name].addcdiv_(grad, square_avg.sqrt().add_(eps), value=-lr)
+            torch._foreach_mul_(self.square_avg, RMSPROP_ALPHA)
+            torch._foreach_addcmul_(self.square_avg, grads, grads, value=1 - RMSPROP_ALPHA)
+            average = torch._foreach_sqrt(self.square_avg)
+            torch._foreach_add_(average, float(self.params.rms_prop_eps))
+            torch._foreach_addcdiv_(self.leaves, grads, average, value=-float(self.params.learning_rate))
         self.optimizer_steps += 1
         self.updates += 1
 
@@ -295,7 +313,7 @@ class BatchedA2C:
         if steps:
             for position, name in enumerate(self.names):
                 tensors[f"{OPTIMIZER_PREFIX}{position}.step"] = torch.tensor(float(steps), dtype=torch.float32)
-                tensors[f"{OPTIMIZER_PREFIX}{position}.square_avg"] = self.square_avg[name][index].clone().contiguous()
+                tensors[f"{OPTIMIZER_PREFIX}{position}.square_avg"] = self.square_avg[position][index].clone().contiguous()
         card = {
             "steps": int(self.steps[index]),
             "updates": int(self.updates[index]),
@@ -314,11 +332,11 @@ class BatchedA2C:
         with torch.no_grad():
             for position, name in enumerate(self.names):
                 value = torch.as_tensor(policy[name])
-                if tuple(value.shape) != tuple(self.weights[name].shape[1:]):
-                    raise ConbotsError(f"{where}: tensor {name} has shape {tuple(value.shape)}, expected {tuple(self.weights[name].shape[1:])}")
-                self.weights[name][index] = value
+                if tuple(value.shape) != self.shapes[name]:
+                    raise ConbotsError(f"{where}: tensor {name} has shape {tuple(value.shape)}, expected {self.shapes[name]}")
+                self.leaves[position][index] = value
                 square = state.tensors.get(f"{OPTIMIZER_PREFIX}{position}.square_avg")
-                self.square_avg[name][index] = 0.0 if square is None else torch.as_tensor(square)
+                self.square_avg[position][index] = 0.0 if square is None else torch.as_tensor(square)
         step = state.tensors.get(f"{OPTIMIZER_PREFIX}0.step")
         self.optimizer_steps[index] = 0 if step is None else int(float(step))
         self.steps[index] = int(state.card.get("steps", 0))
