@@ -185,3 +185,22 @@ def test_cli_errors_are_one_line(tmp_path: Path, capsys, monkeypatch):
     assert main(["play", "--out", str(tmp_path / "s"), "--participant", "P1", "--no-browser"]) == 2
     err = capsys.readouterr().err
     assert "conbots[play]" in err and len(err.strip().splitlines()) == 1
+
+
+def test_pair_folder_holds_several_modalities_for_record_import(tmp_path: Path):
+    out = tmp_path / "pairs"
+    for modality, (learner, teacher) in (("HH", ("S02", "S01")), ("LL", ("S01", "S02"))):
+        config = PlayConfig(mode="pair", trials=2, modality=modality, max_steps=30)
+        folder = PlayFolder(out, config, {"spec": "human", "kind": "human"})
+        folder.open()
+        plan = trial_plan(config, FC)
+        name, _ = folder.new_session(learner, teacher, "connected", len(plan))
+        for trial in plan:
+            run = TrialRun(trial, config, Subjects(teacher, learner, name, pair=True), None)
+            while not run.done:
+                s = run.state
+                run.step(s.learner[0] + 0.3 * (s.seen_target[0] - s.learner[0]), s.teacher[0] + 0.5 * (s.target[0] - s.teacher[0]))
+            folder.write_trial(name, trial.index, run.finish(True), True, FC)
+    assert not (out / "scores.csv").exists()  # pair mode writes no participants' run
+    assert main(["record-import", str(out / "recording.csv"), "--out", str(tmp_path / "expert")]) == 0
+    assert (tmp_path / "expert" / "expert_HH.npz").is_file() and (tmp_path / "expert" / "expert_LL.npz").is_file()

@@ -49,6 +49,9 @@ RUN_FORMAT = "conbots-participant-run"
 CODE_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,31}$")
 PER_SESSION_FIELDS: tuple[str, ...] = ("condition",)
 """Settings that may differ between the sessions of one folder (between-participant condition)."""
+PAIR_SESSION_FIELDS: tuple[str, ...] = ("modality",)
+"""Pair mode only: a pair's sessions in several modalities share a folder (``recording.csv`` then
+holds them all and ``record-import`` writes one expert dataset per modality)."""
 
 _FLOAT, _INT, _STR, _BOOL = pa.float64(), pa.int64(), pa.string(), pa.bool_()
 COLUMN_TYPES: dict[str, pa.DataType] = {
@@ -97,7 +100,7 @@ class PlayFolder:
 
     def identity(self) -> dict[str, Any]:
         data = self.config.model_dump(mode="json")
-        for name in PER_SESSION_FIELDS:
+        for name in PER_SESSION_FIELDS + (PAIR_SESSION_FIELDS if self.config.mode == "pair" else ()):
             data.pop(name, None)
         return {"config": data, "teacher_checksum": self.teacher.get("checksum")}
 
@@ -139,7 +142,8 @@ class PlayFolder:
                                    f"{session['session']}; the condition is between participants")
         for session in previous:
             ended = max((t["trial"] for t in session["trials"]), default=0)
-            if session["learner"] == learner and session["teacher"] == teacher and ended < total:
+            same = session["config"].get("modality") == self.config.modality
+            if session["learner"] == learner and session["teacher"] == teacher and same and ended < total:
                 return session["session"], ended
         name = f"s{len(previous) + 1:02d}-{learner}"
         self.write_session(name, {"session": name, "learner": learner, "teacher": teacher, "condition": condition,
