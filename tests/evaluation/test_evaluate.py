@@ -230,8 +230,8 @@ def test_coupling_none_removes_only_the_force(run_copy):
     assert any(scores[("teacher", *k)] != scores[("none", *k)] for k in connected)
 
 
-@pytest.mark.slow
 def test_evaluation_does_not_depend_on_the_number_of_workers(run_copy, tmp_path):
+    """In the default suite (≈ 3 s at low load: two spawned workers; 2 × 2 snapshots, 3 episodes per task)."""
     evaluate_run(run_copy, ["fc", "wesl"], episodes=3, workers=1)
     one = pq.read_table(run_copy / "scores.parquet").to_pydict()
     with np.load(run_copy / "paths" / "fc-teacher.npz") as data:

@@ -43,29 +43,47 @@ def report_numbers(out: Path) -> dict:
     return {"tasks": data["tasks"]}
 
 
+def forced_scores(run: Path, copy: Path) -> dict:
+    """The scores of a forced evaluation of a copy of ``run`` (in ``copy``) with the pipeline's settings."""
+    shutil.copytree(run, copy)
+    evaluate_run(copy, ["fc"], episodes=2, force=True)
+    return pq.read_table(copy / "scores.parquet").to_pydict()
+
+
 @pytest.fixture(scope="module")
-def changed_run(tmp_path_factory) -> Path:
-    """A tiny pipeline, then the same folder with the learners' steps per unit changed."""
-    out = tmp_path_factory.mktemp("reproduce") / "one"
+def changed_run(tmp_path_factory) -> dict:
+    """A tiny pipeline; the same folder with one more learner (a change of scope: the run is
+    extended, its old snapshots and scores kept); then with the steps per unit changed (a new
+    experiment: the run is redone). After each change, the scores the pipeline left and those of a
+    forced evaluation of a copy of the run folder."""
+    root = tmp_path_factory.mktemp("reproduce")
+    out = root / "one"
     reproduce.run_pipeline(tiny(), out, workers=1)
     first = scores(out)
-    result = reproduce.run_pipeline(tiny(steps_per_unit=80), out, workers=1)
-    assert [result.status[s] for s in reproduce.STAGES][3:] == ["done", "done", "done"]
-    assert scores(out) != first  # new learners, new scores
-    return out
+    more = reproduce.run_pipeline(tiny(learners=3), out, workers=1)
+    assert [more.status[s] for s in reproduce.STAGES][3:] == ["done", "done", "done"]
+    extended = {"pipeline": scores(out), "forced": forced_scores(out / "run", root / "copy-1")}
+    changed = reproduce.run_pipeline(tiny(learners=3, steps_per_unit=80), out, workers=1)
+    assert [changed.status[s] for s in reproduce.STAGES][3:] == ["done", "done", "done"]
+    redone = {"pipeline": scores(out), "forced": forced_scores(out / "run", root / "copy-2")}
+    return {"out": out, "first": first, "extended": extended, "redone": redone}
 
 
-def test_changed_learner_settings_are_evaluated_afresh(changed_run: Path, tmp_path: Path):
-    """The scores after the change are those of the new snapshots: a forced evaluation of a copy
-    of the run folder with the same settings gives the same table."""
-    copy = tmp_path / "run"
-    shutil.copytree(changed_run / "run", copy)
-    evaluate_run(copy, ["fc"], episodes=2, force=True)
-    assert pq.read_table(copy / "scores.parquet").to_pydict() == scores(changed_run)
+def test_an_added_learner_is_evaluated_and_the_others_kept(changed_run):
+    extended = changed_run["extended"]
+    assert set(changed_run["first"]["learner"]) == {0, 1}
+    assert set(extended["pipeline"]["learner"]) == {0, 1, 2}
+    assert extended["pipeline"] == extended["forced"]
 
 
-def test_reproduce_does_not_depend_on_the_number_of_workers(changed_run: Path, tmp_path: Path):
-    out = tmp_path / "two"
-    reproduce.run_pipeline(tiny(steps_per_unit=80), out, workers=2)
-    assert scores(out) == scores(changed_run)
-    assert report_numbers(out) == report_numbers(changed_run)
+def test_changed_learner_settings_are_evaluated_afresh(changed_run):
+    redone = changed_run["redone"]
+    assert redone["pipeline"] != changed_run["extended"]["pipeline"]  # new learners, new scores
+    assert redone["pipeline"] == redone["forced"]
+
+
+def test_reproduce_does_not_depend_on_the_number_of_workers(changed_run, tmp_path: Path):
+    two = tmp_path / "two"
+    reproduce.run_pipeline(tiny(learners=3, steps_per_unit=80), two, workers=2)
+    assert scores(two) == scores(changed_run["out"])
+    assert report_numbers(two) == report_numbers(changed_run["out"])
