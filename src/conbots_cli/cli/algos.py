@@ -81,7 +81,7 @@ def register(app: typer.Typer) -> None:
 
     @app.command("algos")
     def algos(
-        name: str | None = typer.Argument(None, help="Show this algorithm's hyper-parameters in full."),
+        name: str | None = typer.Argument(None, help="Show this algorithm's hyper-parameters in full.", metavar='NAME'),
     ) -> None:
         """List the learner algorithms (--algo NAME) with their source and default hyper-parameters."""
         console.print(algorithm_table(name) if name else algorithms_table())

@@ -15,6 +15,7 @@ from rich.console import Console
 from rich.markup import escape
 
 from conbots_cli import __version__
+from conbots_cli.cli import help_style
 from conbots_cli.cli.progress import set_quiet
 from conbots_cli.errors import ConbotsError
 
@@ -30,6 +31,8 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     context_settings={"help_option_names": ["-h", "--help"]},
 )
+
+help_style.install()  # one help style for every command (no <bool> on flags, RUN not {run}, …)
 
 error_console = Console(stderr=True, highlight=False, soft_wrap=True)
 INTERRUPTED = 130

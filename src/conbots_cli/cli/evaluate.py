@@ -71,25 +71,25 @@ def register(app: typer.Typer) -> None:
 
     @app.command("evaluate")
     def evaluate(
-        run: Path = typer.Argument(..., help="Run folder written by conbots train-learner."),
-        task: list[str] = typer.Option([], "--task", help="Task to evaluate on (repeatable; default: the run's training task)."),
+        run: Path = typer.Argument(..., help="Run folder written by conbots train-learner.", metavar='RUN'),
+        task: list[str] = typer.Option([], "--task", help="Task to evaluate on (repeatable).", rich_help_panel="Run", metavar='TASK', show_default="the run's training task"),
         coupling: str = typer.Option(
             "both", "--coupling",
-            help="teacher: guided, as trained; none: retention test, the learner alone (no spring); both (default).",
+            help="teacher: guided, as trained; none: retention test, the learner alone (no spring); both.", rich_help_panel="Run",
         ),
         retention: str = typer.Option(
             "teacher-visible", "--retention",
-            help="Retention test's observation: teacher-visible (as trained, default) or teacher-hidden "
-            "(the teacher's slots hold the learner's own position; docs/learners.md).",
+            help="Retention test's observation: teacher-visible (as trained) or teacher-hidden "
+            "(the teacher's slots hold the learner's own position; docs/learners.md).", rich_help_panel="Run",
         ),
-        episodes: int | None = typer.Option(None, "--episodes", help="Evaluation episodes per task (default: the task's size, FC 50, WESL 26)."),
-        eval_noise: str | None = typer.Option(None, "--eval-noise", help="Learner's noise while evaluated (default: the run's)."),
-        eval_noise_level: float | None = typer.Option(None, "--eval-noise-level", help="Level of that noise (default: the kind's)."),
-        eval_seed: int = typer.Option(0, "--eval-seed", min=0, help="Seed of the evaluation episodes and their noise."),
-        teacher: str | None = typer.Option(None, "--teacher", help="The run's teacher file, if it moved (checksum must match)."),
+        episodes: int | None = typer.Option(None, "--episodes", help="Evaluation episodes per task.", rich_help_panel="Run", show_default="the task's size: FC 50, WESL 26"),
+        eval_noise: str | None = typer.Option(None, "--eval-noise", help="Learner's visual noise while evaluated: normal, uniform, uniform-redraw or none.", rich_help_panel="Environment", show_default="the run's"),
+        eval_noise_level: float | None = typer.Option(None, "--eval-noise-level", help="Size of that noise in board units (normal: SD; uniform: radius).", rich_help_panel="Environment", metavar='BOARD_UNITS', show_default="the kind's"),
+        eval_seed: int = typer.Option(0, "--eval-seed", min=0, help="Seed of the evaluation episodes and their noise.", rich_help_panel="Run"),
+        teacher: str | None = typer.Option(None, "--teacher", help="The run's teacher file, if it moved (checksum must match).", rich_help_panel="Run", metavar='TEACHER'),
         task_option: list[str] = task_option_flag(),
-        workers: int = typer.Option(1, "--workers", min=1, help="Worker processes (results do not depend on it)."),
-        force: bool = typer.Option(False, "--force", help="Redo these tasks' evaluations from scratch."),
+        workers: int = typer.Option(1, "--workers", min=1, help="Worker processes (results do not depend on it).", rich_help_panel="Execution"),
+        force: bool = typer.Option(False, "--force", help="Redo these tasks' evaluations from scratch.", rich_help_panel="Execution"),
     ) -> None:
         """Score every snapshot of RUN on each task's evaluation episodes; write RUN/scores.parquet and .csv."""
         tasks = list(task)

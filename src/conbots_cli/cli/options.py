@@ -20,7 +20,7 @@ TASK_OPTION_HELP = "A task's option TASK.KEY=VALUE (repeatable), e.g. wesl.place
 
 def task_option_flag() -> Any:
     """The ``--task-option`` typer option (a list of ``TASK.KEY=VALUE`` strings)."""
-    return typer.Option([], "--task-option", help=TASK_OPTION_HELP)
+    return typer.Option([], "--task-option", help=TASK_OPTION_HELP, metavar="TASK.KEY=VALUE", rich_help_panel="Environment")
 
 
 def task_option_overrides(pairs: Sequence[str], prefix: str = "") -> dict[str, Any]:

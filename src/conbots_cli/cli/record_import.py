@@ -34,7 +34,12 @@ console = Console(highlight=False, soft_wrap=True)
 def _summary_table(datasets: dict[str, Any]) -> Table:
     """Per modality: trajectories, transitions, mean teacher–target distance and the actions'
     magnitude (mean, sd, max) and change (smoothness), board units."""
-    table = Table(title="expert datasets (board units)", title_justify="left")
+    table = Table(
+        title="expert datasets (board units)", title_justify="left",
+        caption=("‖Υ−Ψ‖: mean teacher–target distance; ‖a‖, sd, max: the teacher's step length per step (mean, SD, "
+                 "maximum); ‖Δa‖: mean change of the step between two steps (smoothness)"),
+        caption_justify="left",
+    )
     for header in ("mod.", "traj.", "trans.", "‖Υ−Ψ‖", "‖a‖", "sd", "max", "‖Δa‖"):
         table.add_column(header, justify="left" if header == "mod." else "right")
     for modality, dataset in datasets.items():
@@ -58,20 +63,20 @@ def _summary_table(datasets: dict[str, Any]) -> Table:
 
 
 def record_import(
-    file: Path = typer.Argument(..., help="Recording (.csv, .parquet) or published archive (.zip).", show_default=False),
-    out: Path = typer.Option(..., "--out", help="Output folder (expert_<M>.npz + cards, manifest.json)."),
-    fmt: str = typer.Option("auto", "--format", help="auto (by suffix), csv, parquet or sax."),
+    file: Path = typer.Argument(..., help="Recording (.csv, .parquet) or published archive (.zip).", show_default=False, metavar='FILE'),
+    out: Path = typer.Option(..., "--out", help="Output folder (expert_<M>.npz + cards, manifest.json).", rich_help_panel="Output", metavar='DIR'),
+    fmt: str = typer.Option("auto", "--format", help="auto (by suffix), csv, parquet or sax.", rich_help_panel="Import"),
     calibration: Path = typer.Option(
-        None, "--calibration", help="Calibration sidecar (TOML/YAML/JSON); default: identity (board units)."
+        None, "--calibration", help="Calibration sidecar (TOML/YAML/JSON) mapping the recording's coordinates to board units.", rich_help_panel="Import", metavar='FILE', show_default='identity (board units)'
     ),
-    steps: int = typer.Option(250, "--steps", help="Transitions per trial after resampling."),
-    decimals: int = typer.Option(2, "--decimals", help="Round board positions to this many decimals (archives: 0)."),
+    steps: int = typer.Option(250, "--steps", help="Transitions (steps) per trial after resampling.", rich_help_panel="Import"),
+    decimals: int = typer.Option(2, "--decimals", help="Round board positions to this many decimals (archives: 0).", rich_help_panel="Import"),
     drop_still: bool = typer.Option(
-        False, "--drop-still/--keep-still", help="Leave out transitions where the teacher does not move (archives: drop)."
+        False, "--drop-still/--keep-still", help="Leave out transitions where the teacher does not move (archives: drop).", rich_help_panel="Import"
     ),
-    min_samples: int = typer.Option(10, "--min-samples", help="Refuse trials with fewer samples."),
-    modality: str = typer.Option(None, "--modality", help="sax only: the archive's modality (default: file name)."),
-    no_teacher: bool = typer.Option(False, "--no-teacher", help="sax only: do not import the archive's policy."),
+    min_samples: int = typer.Option(10, "--min-samples", help="Refuse trials with fewer samples (rows of the recording).", rich_help_panel="Import"),
+    modality: str = typer.Option(None, "--modality", help="sax only: the archive's modality.", rich_help_panel="Import", show_default='from the file name'),
+    no_teacher: bool = typer.Option(False, "--no-teacher", help="sax only: do not import the archive's policy.", rich_help_panel="Import"),
 ) -> None:
     """Import recordings (or a published archive) into expert datasets for GAIL."""
     from conbots_cli.data.board_mapping import Calibration
@@ -144,12 +149,12 @@ def record_import(
 
 
 def record_simulate(
-    out: Path = typer.Option(..., "--out", help="Recording to write: FILE.csv or FILE.parquet."),
-    pairs: int = typer.Option(4, "--pairs", help="Simulated pairs of subjects."),
-    trials_per_modality: int = typer.Option(5, "--trials-per-modality", help="Trials per modality and pair."),
-    seed: int = typer.Option(0, "--seed", help="Random seed (the output is a function of it)."),
+    out: Path = typer.Option(..., "--out", help="Recording to write: FILE.csv or FILE.parquet.", rich_help_panel="Output", metavar='FILE'),
+    pairs: int = typer.Option(4, "--pairs", help="Simulated pairs of subjects.", rich_help_panel="Run"),
+    trials_per_modality: int = typer.Option(5, "--trials-per-modality", help="Trials per modality and pair.", rich_help_panel="Run"),
+    seed: int = typer.Option(0, "--seed", help="Random seed (the output is a function of it).", rich_help_panel="Run"),
     compare_with: Path = typer.Option(
-        None, "--compare-with", help="Folder of published archives: print simulated vs real statistics."
+        None, "--compare-with", help="Folder of published archives: print simulated vs real statistics.", rich_help_panel="Output", metavar='DIR'
     ),
 ) -> None:
     """Write a synthetic recording of simulated human pairs (labelled synthetic)."""

@@ -50,29 +50,29 @@ def register(app: typer.Typer) -> None:
 
     @app.command("report")
     def report(
-        run: Path = typer.Argument(..., help="Run folder (conbots train-learner + conbots evaluate)."),
-        out: Path | None = typer.Option(None, "--out", help="Output folder (default: RUN/report)."),
-        equal_var: bool = typer.Option(False, "--equal-var", help="Student's t-test (pooled variance) instead of Welch's."),
-        outliers: str = typer.Option("none", "--outliers", help="Outlier rule per test: none or tukey (1.5 IQR fences)."),
+        run: Path = typer.Argument(..., help="Learner run folder (conbots train-learner, then conbots evaluate).", metavar='RUN'),
+        out: Path | None = typer.Option(None, "--out", help="Output folder.", rich_help_panel="Output", metavar='DIR', show_default='RUN/report'),
+        equal_var: bool = typer.Option(False, "--equal-var", help="Student's t-test (pooled variance) instead of Welch's.", rich_help_panel="Statistics"),
+        outliers: str = typer.Option("none", "--outliers", help="Outlier rule per test: none or tukey (1.5 IQR fences).", rich_help_panel="Statistics"),
         retention: str = typer.Option(
             "teacher-visible", "--retention",
-            help="Which retention test heads the report: teacher-visible (default) or teacher-hidden.",
+            help="Which retention test heads the report: teacher-visible or teacher-hidden.", rich_help_panel="Statistics",
         ),
-        letter: list[str] = typer.Option([], "--letter", help="WESL letter to draw in Figure 3 (repeatable; default 6 spread over a-z)."),
+        letter: list[str] = typer.Option([], "--letter", help="WESL letter to draw in Figure 3 (repeatable).", rich_help_panel="Output", metavar='LETTER', show_default='6 spread over a-z'),
         robustness: Path | None = typer.Option(
-            None, "--robustness", help="Robustness results table or folder (default: RUN/robustness if present)."
+            None, "--robustness", help="Robustness results table or folder (conbots robustness --out DIR); embeds its tables and heat map.", rich_help_panel="Run", metavar='FILE|DIR', show_default='RUN/robustness if present'
         ),
         threshold: list[str] = typer.Option(
-            [], "--threshold", help="TASK=SIMILARITY: H3 threshold for this report instead of the task's own (repeatable)."
+            [], "--threshold", help="TASK=SIMILARITY: H3 threshold for this report instead of the task's own (repeatable).", rich_help_panel="Statistics", metavar='TASK=SIMILARITY'
         ),
         convergence_unit: list[str] = typer.Option(
-            [], "--convergence-unit", help="TASK=UNIT: H4 convergence unit instead of the task's own (repeatable)."
+            [], "--convergence-unit", help="TASK=UNIT: H4 convergence unit instead of the task's own (repeatable).", rich_help_panel="Statistics", metavar='TASK=UNIT'
         ),
         primary: str = typer.Option(
-            "valid", "--primary", help="Which tests give the verdicts: valid (default; docs/statistics.md) or paper (the paper's t-tests)."
+            "valid", "--primary", help="Which tests give the verdicts: valid (docs/statistics.md) or paper (the paper's t-tests).", rich_help_panel="Statistics"
         ),
-        paired: str = typer.Option("auto", "--paired", help="Paired tests on learner id: auto (the run's paired_seeds), yes or no."),
-        never: str = typer.Option("U+1", "--never", help="Paper-compatible H3 code of 'never crossed': U+1 (default) or U (the paper's)."),
+        paired: str = typer.Option("auto", "--paired", help="Paired tests on learner id: auto (the run's paired_seeds), yes or no.", rich_help_panel="Statistics"),
+        never: str = typer.Option("U+1", "--never", help="Paper-compatible H3 code of 'never crossed': U+1 or U (the paper's).", rich_help_panel="Statistics"),
     ) -> None:
         """Test H1-H4 per task and write report.md, a self-contained report.html, report.json and PNG figures."""
         from conbots_cli.reporting.report import build_report  # pyarrow and scipy: lazily, for start-up speed

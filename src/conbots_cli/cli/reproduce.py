@@ -67,16 +67,16 @@ def register(app: typer.Typer) -> None:
 
     @app.command("reproduce")
     def reproduce(
-        preset: str | None = typer.Option(None, "--preset", help="quick (about 6–10 min on 2 cores) or paper (the paper's protocol)."),
-        config: Path | None = typer.Option(None, "--config", help="A custom pipeline config (TOML/YAML/JSON; see examples/quick.toml)."),
-        out: Path = typer.Option(Path("runs/reproduce"), "--out", help="Output folder (every stage writes inside it)."),
-        recordings: Path | None = typer.Option(None, "--recordings", help="Use this recording (CSV/Parquet) instead of simulated pairs."),
-        archive: Path | None = typer.Option(None, "--archive", help="Use a published teacher archive's expert demonstrations (.zip)."),
-        algo: str | None = typer.Option(None, "--algo", help="Learner algorithm, overriding the preset's [learners] algo (`conbots algos` lists them)."),
+        preset: str | None = typer.Option(None, "--preset", help="quick (about 6–10 min on 2 cores) or paper (the paper's protocol).", rich_help_panel="Run", show_default='quick'),
+        config: Path | None = typer.Option(None, "--config", help="A custom pipeline config (TOML/YAML/JSON; see examples/quick.toml).", rich_help_panel="Run", metavar='FILE'),
+        out: Path = typer.Option(Path("runs/reproduce"), "--out", help="Output folder (every stage writes inside it).", rich_help_panel="Output", metavar='DIR'),
+        recordings: Path | None = typer.Option(None, "--recordings", help="Use this recording (CSV/Parquet) instead of simulated pairs.", rich_help_panel="Run", metavar='FILE'),
+        archive: Path | None = typer.Option(None, "--archive", help="Use a published teacher archive's expert demonstrations (.zip).", rich_help_panel="Run", metavar='ZIP'),
+        algo: str | None = typer.Option(None, "--algo", help="Learner algorithm, overriding the preset's learners.algo (`conbots algos` lists them).", rich_help_panel="Learner", metavar='NAME'),
         workers: int = typer.Option(
-            min(2, os.cpu_count() or 1), "--workers", min=1, help="Worker processes for the learners (results do not depend on it)."
+            min(2, os.cpu_count() or 1), "--workers", min=1, help="Worker processes for the learners (results do not depend on it).", rich_help_panel="Execution"
         ),
-        force: bool = typer.Option(False, "--force", help="Redo every stage from scratch."),
+        force: bool = typer.Option(False, "--force", help="Redo every stage from scratch.", rich_help_panel="Execution"),
         task_option: list[str] = task_option_flag(),
     ) -> None:
         """Recordings -> expert data -> GAIL teacher -> learners (connected / alone) -> evaluation on FC and WESL -> report."""

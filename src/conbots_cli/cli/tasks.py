@@ -97,7 +97,7 @@ def list_tasks() -> None:
         ("plugin", {"no_wrap": True}),
         ("description", {"ratio": 1}),
         ("evaluation\nepisodes", {"justify": "right"}),
-        ("episode\nlength(s)", {"justify": "right", "no_wrap": True}),
+        ("episode length\n(steps)", {"justify": "right", "no_wrap": True}),
         ("H3\nthreshold", {"justify": "right"}),
         ("H4 conv.\nunit", {"justify": "right"}),
     ):
@@ -191,17 +191,17 @@ def _tasks(ctx: typer.Context) -> None:
 
 @tasks_app.command("show")
 def show(
-    name: str = typer.Argument(..., help="Task name, as listed by `conbots tasks` (e.g. fc, wesl)."),
-    out: Path = typer.Option(..., "--out", "-o", help="PNG file to write (replaced atomically)."),
+    name: str = typer.Argument(..., help="Task name, as listed by `conbots tasks` (e.g. fc, wesl).", metavar='TASK'),
+    out: Path = typer.Option(..., "--out", "-o", help="PNG file to write (replaced atomically).", rich_help_panel="Output", metavar='FILE'),
     count: int | None = typer.Option(
-        None, "--count", "-n", min=1, help="Number of episodes to draw [default: the task's evaluation size]."
+        None, "--count", "-n", min=1, help="Number of episodes to draw.", rich_help_panel="Run", show_default="the task's evaluation size; 4 overlaid for FC"
     ),
-    seed: int = typer.Option(0, "--seed", help="Seed of the episode set."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the episode set.", rich_help_panel="Run"),
     purpose: str = typer.Option(
-        "evaluate", "--purpose", help="Which episodes: 'evaluate' (the fixed evaluation set) or 'train'."
+        "evaluate", "--purpose", help="Which episodes: 'evaluate' (the fixed evaluation set) or 'train'.", rich_help_panel="Run"
     ),
     option: list[str] = typer.Option(
-        [], "--option", help="Task option KEY=VALUE (repeatable), e.g. --option offset=random for fc."
+        [], "--option", help="Task option KEY=VALUE (repeatable), e.g. --option offset=random for fc.", rich_help_panel="Environment", metavar='KEY=VALUE'
     ),
 ) -> None:
     """Draw a task's episodes in a grid of boards (0–60) and write them to a PNG.

@@ -86,22 +86,22 @@ def _metrics_table(title: str, metrics: dict[str, Any]) -> Table:
 
 def train_teacher_command(
     ctx: typer.Context,
-    expert: Path = typer.Option(None, "--expert", help="Expert dataset .npz (from `conbots record-import`)."),
+    expert: Path = typer.Option(None, "--expert", help="Expert dataset expert_<M>.npz (from `conbots record-import`).", rich_help_panel="Run", metavar='FILE'),
     recordings: Path = typer.Option(
-        None, "--recordings", help="A recording CSV/Parquet: imported into OUT/expert/ first (instead of --expert)."
+        None, "--recordings", help="A recording CSV/Parquet: imported into OUT/expert/ first (instead of --expert).", rich_help_panel="Run", metavar='FILE'
     ),
-    out: Path = typer.Option(..., "--out", help="Output folder (manifest, metrics.jsonl, snapshots/, teacher/)."),
+    out: Path = typer.Option(..., "--out", help="Output folder (manifest, metrics.jsonl, snapshots/, teacher/).", rich_help_panel="Output", metavar='DIR'),
     modality: str = typer.Option(
-        None, "--modality", help="HH, LL, HL or LH (first letter: on the teacher); default: the data's."
+        None, "--modality", help="HH, LL, HL or LH (first letter: stiffness on the teacher).", rich_help_panel="Environment", show_default="the data's"
     ),
-    config: Path = typer.Option(None, "--config", help="TOML/YAML/JSON config (env, gail, timesteps, …)."),
-    timesteps: int = typer.Option(None, "--timesteps", help="Environment steps in total (default 300000)."),
-    snapshots: int = typer.Option(None, "--snapshots", help="Teacher versions saved over training (default 10)."),
-    seed: int = typer.Option(None, "--seed", help="Seed of the run (default 0)."),
-    resume: bool = typer.Option(False, "--resume", help="Continue the run in OUT from its last snapshot."),
-    force: bool = typer.Option(False, "--force", help="Discard the run in OUT and start over."),
+    config: Path = typer.Option(None, "--config", help="TOML/YAML/JSON config (env, gail, timesteps, …).", rich_help_panel="Run", metavar='FILE'),
+    timesteps: int = typer.Option(None, "--timesteps", help="Environment steps in total, rounded up to whole GAIL iterations of 3072 steps.", rich_help_panel="Run", show_default='300000'),
+    snapshots: int = typer.Option(None, "--snapshots", help="Teacher versions saved over training (at most one per iteration).", rich_help_panel="Output", show_default='10'),
+    seed: int = typer.Option(None, "--seed", help="Seed of the run.", rich_help_panel="Run", show_default='0'),
+    resume: bool = typer.Option(False, "--resume", help="Continue the run in OUT from its last snapshot.", rich_help_panel="Execution"),
+    force: bool = typer.Option(False, "--force", help="Discard the run in OUT and start over.", rich_help_panel="Execution"),
     threads: int = typer.Option(
-        1, "--threads", min=1, help="torch threads (the networks are tiny: more threads mostly add contention)."
+        1, "--threads", min=1, help="torch threads (the networks are tiny: more threads mostly add contention).", rich_help_panel="Execution"
     ),
 ) -> None:
     """Train a virtual teacher by GAIL (TRPO generator) from expert demonstrations."""
@@ -140,7 +140,7 @@ def train_teacher_command(
     console.print(
         f"GAIL teacher: {dataset.modality} data ({dataset.n_trajectories} trajectories, {dataset.n_transitions} "
         f"transitions{', synthetic' if dataset.synthetic else ''}), {run.iterations} iterations × "
-        f"{run.gail.timesteps_per_iteration} steps, {run.snapshots} snapshots → {out}"
+        f"{run.gail.timesteps_per_iteration} steps ({total} in all), {len(run.snapshot_iterations())} snapshots → {out}"
     )
     with progress_display(
         TextColumn("[bold]{task.description}"),
@@ -191,15 +191,15 @@ def train_teacher_command(
 
 
 def teacher_card_command(
-    path: str = typer.Argument(..., help="A teacher: directory / teacher.json, an archive .zip, or 'oracle'."),
+    path: str = typer.Argument(..., help="A teacher: directory / teacher.json, an archive .zip, or oracle (a scripted teacher that moves straight toward the target; no training needed).", metavar='TEACHER'),
     expert: Path = typer.Option(
-        None, "--expert", help="Expert dataset .npz for the AUC (default: an archive's own demonstrations)."
+        None, "--expert", help="Expert dataset expert_<M>.npz for the AUC.", rich_help_panel="Run", metavar='FILE', show_default="an archive's own demonstrations"
     ),
-    episodes: int = typer.Option(10, "--episodes", min=1, help="Fixed FC episodes of the tracking score."),
-    modality: str = typer.Option(None, "--modality", help="Coupling (default: the teacher's card, else the data's)."),
-    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the episodes, the split and the discriminator."),
-    discriminator_steps: int = typer.Option(2000, "--discriminator-steps", min=1, help="Adam steps of the fresh discriminator."),
-    json_out: Path = typer.Option(None, "--json", help="Also write the summary as JSON here."),
+    episodes: int = typer.Option(10, "--episodes", min=1, help="Fixed FC episodes (250 steps each) of the tracking score.", rich_help_panel="Run"),
+    modality: str = typer.Option(None, "--modality", help="Coupling modality HH, LL, HL or LH.", rich_help_panel="Environment", show_default="the teacher's card, else the data's"),
+    seed: int = typer.Option(0, "--seed", min=0, help="Seed of the episodes, the split and the discriminator.", rich_help_panel="Run"),
+    discriminator_steps: int = typer.Option(2000, "--discriminator-steps", min=1, help="Adam steps of the fresh discriminator.", rich_help_panel="Run"),
+    json_out: Path = typer.Option(None, "--json", help="Also write the summary as JSON here.", rich_help_panel="Output", metavar='FILE'),
 ) -> None:
     """A teacher's quality: FC tracking with the heuristic learner, and how well a fresh
     discriminator tells it from the expert (held-out ROC AUC; 0.5 = indistinguishable)."""
