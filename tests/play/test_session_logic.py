@@ -132,6 +132,7 @@ def test_participants_run_is_reported(tmp_path: Path):
     assert [p["participant"] for p in participants] == ["P00", "P01", "P02", "P03"]
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["format"] == "conbots-participant-run" and manifest["config"]["participants"] == {"connected": 2, "alone": 2}
+    assert manifest["config"]["steps_per_unit"] == 40 and manifest["config"]["learners"] == 2
     result = build_report(out, retention="teacher-hidden")
     text = result.markdown.read_text()
     assert "Retention test" in text and "no retention test was run" not in text
@@ -139,6 +140,9 @@ def test_participants_run_is_reported(tmp_path: Path):
     assert (out / "paths" / "fc-none-hidden.npz").is_file()
     assert main(["replay", str(out), "--learner", "2", "--unit", "2", "--coupling", "none-hidden", "--episode", "1",
                  "--out", str(tmp_path / "p.html")]) == 0
+    assert main(["replay", str(out), "--learner", "2", "--unit", "2", "--out", str(tmp_path / "p.gif")]) == 2  # practice: a trial file
+    trial_file = next((out / "sessions").glob("s03-*/trial-004.csv"))
+    assert main(["replay", str(trial_file), "--out", str(tmp_path / "t.gif")]) == 0
 
 
 def test_folder_refusals_incomplete_trials_and_resume(tmp_path: Path):

@@ -249,11 +249,11 @@ def write_participant_run(folder: PlayFolder, tables: Sequence[pa.Table], task: 
                              "participant": list(codes), "condition": [c for _, c in codes.values()]})
     write_table_csv(folder.root / "participants.csv", participants)
     counts = {c: sum(1 for _, cond in codes.values() if cond == c) for c in ("connected", "alone")}
-    trials_steps = config.trials * (config.max_steps or 0)
+    unit_steps = max(practice_steps.values(), default=0)  # a complete unit's practice steps
     write_json_atomic(folder.layout.manifest, {
         "format": RUN_FORMAT, "format_version": 1, "created": _now(),
         "config": {"env": {"coupling": {"modality": config.modality}}, "learners": max(counts.values()),
-                   "units": config.units, "steps_per_unit": trials_steps or f"{config.trials} trials",
+                   "units": config.units, "steps_per_unit": unit_steps,
                    "participants": counts, "play": config.model_dump(mode="json")},
         "teacher": folder.teacher, "participants": "participants.csv", "versions": package_versions(),
     })

@@ -84,6 +84,9 @@ def run_episode(run: Path, learner: int, unit: int, task: str, episode: int, con
     """A learner snapshot's evaluation episode from ``RUN/paths/<task>-<coupling>.npz``."""
     path = Path(run) / "paths" / f"{task}-{coupling}.npz"
     data = read_part(path)
+    if data is None and (Path(run) / "play.json").is_file():
+        raise ConbotsError(f"{path}: not in this play folder (it stores retention paths only); replay a trial file: "
+                           f"conbots replay {Path(run) / 'sessions' / 'SESSION' / 'trial-NNN.csv'}")
     if data is None:
         raise ConbotsError(f"{path}: missing or unreadable; run conbots evaluate {run} --task {task} first")
     match = (data["learner"] == learner) & (data["unit"] == unit) & (data["episode"] == episode)

@@ -60,7 +60,10 @@ class JsonSocket:
 
 
 def build_app(token: str, session: PlaySession | None = None, replay: dict[str, Any] | None = None) -> Starlette:
-    """The app of one play session (``session``) or one replay (``replay``: :mod:`conbots_cli.play.replay` data)."""
+    """The app of one play session (``session``) or one replay (``replay``: :mod:`conbots_cli.play.replay` data).
+
+    Kept in one piece (≈ 80 lines): the route handlers are closures over the token and the
+    session, which is how Starlette binds per-app state without a global."""
 
     def allowed(params: Any) -> bool:
         return secrets.compare_digest(str(params.get("token", "")), token)
