@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -208,3 +209,31 @@ def test_pair_folder_holds_several_modalities_for_record_import(tmp_path: Path):
     assert not (out / "scores.csv").exists()  # pair mode writes no participants' run
     assert main(["record-import", str(out / "recording.csv"), "--out", str(tmp_path / "expert")]) == 0
     assert (tmp_path / "expert" / "expert_HH.npz").is_file() and (tmp_path / "expert" / "expert_LL.npz").is_file()
+
+
+def test_the_step_loop_rests_between_trials_and_keeps_its_rate(tmp_path: Path):
+    config = PlayConfig(units=1, trials=2, retention=0, baseline=False, step_rate=200.0, max_steps=20, rest=0.3)
+    folder = PlayFolder(tmp_path / "study", config, {"spec": "oracle", "checksum": "oracle"})
+    folder.open()
+    plan = trial_plan(config, FC)
+    name, _ = folder.new_session("P01", "oracle", "connected", len(plan))
+    session = PlaySession(config, FC, plan, folder, Subjects("oracle", "P01", name), OracleTeacher())
+
+    class Page(Sink):
+        async def send_json(self, data):
+            self.sent.append((time.monotonic(), data))
+            if data["type"] in ("status", "trial_end") and not session.finished:
+                await session.receive("learner", {"type": "start"})
+
+    async def go():
+        page = Page()
+        await session.connect("learner", page)
+        await asyncio.wait_for(session.run(), 20)
+        return page.sent
+    sent = asyncio.run(go())
+    starts = [t for t, m in sent if m["type"] == "trial_start"]
+    ends = [t for t, m in sent if m["type"] == "trial_end"]
+    assert len(starts) == 2 and starts[1] - ends[0] >= 0.3
+    frames = [t for t, m in sent if m["type"] == "frame" and m["trial"] == 1]
+    assert len(frames) == 21 and 0.08 < frames[-1] - frames[0] < 0.5  # 20 steps at 200 steps/s: 0.1 s
+    assert [m["type"] for _, m in sent].count("rest") == 1

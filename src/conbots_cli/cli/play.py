@@ -62,6 +62,7 @@ def register(app: typer.Typer) -> None:
         retention_teacher: str = typer.Option(None, "--retention-teacher", help="Retention trials: hidden (default: teacher not drawn) or visible (drawn, no spring)."),
         step_rate: float = typer.Option(None, "--step-rate", help="Physics steps per second (default 30)."),
         max_steps: int = typer.Option(None, "--max-steps", help="Cap on a trial's steps (default: the episode's length)."),
+        rest: float = typer.Option(None, "--rest", help="Seconds of rest after each trial (default 0; the paper's recordings: 10)."),
         noise: str = typer.Option(None, "--noise", help="The learner's view of the target: normal (default, sd 16), uniform, uniform-redraw, none."),
         noise_level: float = typer.Option(None, "--noise-level", help="Noise level (normal: sd; uniform: radius)."),
         seed: int = typer.Option(None, "--seed", help="Seed of the practice episodes and their noise (default 0)."),
@@ -80,7 +81,7 @@ def register(app: typer.Typer) -> None:
             PlayConfig, config, mode=mode, teacher=teacher, modality=modality, condition=condition, task=task,
             units=units, trials=trials, retention=retention, baseline=False if no_baseline else None,
             retention_teacher=retention_teacher,
-            step_rate=step_rate, max_steps=max_steps, seed=seed, **{"noise.kind": noise, "noise.level": noise_level},
+            step_rate=step_rate, max_steps=max_steps, rest=rest, seed=seed, **{"noise.kind": noise, "noise.level": noise_level},
         )
         warn_host(host)
         prepared = run.prepare_play(settings, out, participant, teacher_participant, host=host, port=port, autostart=autostart)

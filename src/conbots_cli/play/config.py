@@ -58,6 +58,7 @@ class PlayConfig(StrictModel):
         "hidden", description="retention trials: the teacher not drawn (hidden, default) or drawn but uncoupled (visible)")
     step_rate: float = Field(DEFAULT_STEP_RATE, gt=0, le=1000, description="physics steps per second")
     max_steps: int | None = Field(None, ge=2, description="cap on a trial's steps (default: the episode's length)")
+    rest: float = Field(0.0, ge=0, le=600, description="seconds of rest after a trial before the next may start")
     noise: NoiseConfig = Field(default_factory=NoiseConfig, description="the learner's view of the target")
     step_scale: float = Field(1.0, gt=0, description="the learner's step scale c")
     offset: Offset = Field("constant", description="FC offset of the practice episodes")

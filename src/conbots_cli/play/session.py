@@ -119,6 +119,9 @@ class PlaySession:
                     return
                 await self._wake.wait()
             await self._play_trial()
+            if self.config.rest and not self.finished:
+                await self.broadcast(lambda role: {"type": "rest", "seconds": self.config.rest})
+                await asyncio.sleep(self.config.rest)
 
     async def _play_trial(self) -> None:
         plan = self.plan[self.next_trial]

@@ -116,6 +116,8 @@
       statusEl.textContent = "trial " + m.trial + (m.complete ? " done" : " incomplete") +
         (m.similarity !== undefined ? " — similarity " + m.similarity.toFixed(2) : "");
       setTimeout(afterTrial, 30);
+    } else if (m.type === "rest") {
+      statusEl.textContent += " — rest " + m.seconds + " s";
     } else if (m.type === "session_end") {
       state.sessionEnded = true; startBtn.hidden = true; statusEl.textContent = "session finished: thank you";
     } else if (m.type === "error") {
