@@ -197,7 +197,7 @@ def test_a_cell_is_learner_i_of_train_learner_then_evaluate(tmp_path: Path) -> N
     from conbots_cli.evaluation.run_evaluation import evaluate_run
     from conbots_cli.learners.training import train_run
 
-    config = tiny(levels=[6], tasks=["fc"], episodes={"fc": 3}, steps_per_unit=30)
+    config = tiny(levels=[6], tasks=["fc"], episodes={"fc": 3}, steps_per_unit=30, engine="sb3")  # run_cell: the sb3 engine
     cell = Cell("normal", 6.0, "connected", 1)
     data = run_cell(CellJob(config.to_data(), "oracle", "oracle", "d" * 64, cell))
     assert data["trained_steps"] == 2 * 30

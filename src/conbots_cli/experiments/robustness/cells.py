@@ -19,6 +19,7 @@ from conbots_cli.evaluation.episodes import EvaluationSettings, evaluation_set
 from conbots_cli.evaluation.rollout import score_rollouts
 from conbots_cli.experiments.robustness.config import CELL_FORMAT, FORMAT_VERSION, SCOPE_FIELDS, Cell, RobustnessConfig
 from conbots_cli.learners.chains import build_learner
+from conbots_cli.learners.population.engine import train_in_memory
 from conbots_cli.learners.seeds import torch_threads
 from conbots_cli.learners.seeds import chain_seeds
 from conbots_cli.teachers import resolve_teacher, teacher_checksum
@@ -161,3 +162,70 @@ def run_cell(job: CellJob) -> dict[str, Any]:
             "host": platform.node(),
         },
     }
+
+
+@dataclass(frozen=True)
+class CellGroupJob:
+    """Cells a worker trains as one population (the batched engine); picklable."""
+
+    cells: tuple[CellJob, ...]
+
+
+def cell_groups(jobs: list[CellJob], workers: int, largest: int = 32) -> list[CellGroupJob]:
+    """``jobs`` in contiguous groups, at least ``workers`` of them (when there are that many
+    cells) and at most ``largest`` cells each (a killed sweep loses at most the groups running)."""
+    if not jobs:
+        return []
+    count = max(1, min(len(jobs), max(int(workers), -(-len(jobs) // largest))))
+    size, extra = divmod(len(jobs), count)
+    groups, start = [], 0
+    for index in range(count):
+        stop = start + size + (1 if index < extra else 0)
+        groups.append(CellGroupJob(tuple(jobs[start:stop])))
+        start = stop
+    return groups
+
+
+def run_cells(group: CellGroupJob) -> list[dict[str, Any]]:
+    """Train and evaluate ``group``'s cells, trained together as one population
+    (:func:`conbots_cli.learners.population.engine.train_in_memory`); each cell's data is what
+    :func:`run_cell` gives for it (numbers identical whatever the group: every cell has its own
+    seeds and the batched learners do not depend on each other). A cell's timings are the group's
+    divided by its cells."""
+    first = group.cells[0]
+    config = RobustnessConfig.model_validate(first.config)
+    found = teacher_checksum(first.teacher_spec)
+    if found != first.teacher_checksum:
+        raise ConbotsError(
+            f"teacher {first.teacher_spec} on host {platform.node()}: checksum {found[:12]} differs from the driver's "
+            f"{first.teacher_checksum[:12]} (every node must see the same teacher file)"
+        )
+    started, cpu_started = time.perf_counter(), time.process_time()
+    with torch_threads(1):
+        teacher = resolve_teacher(first.teacher_spec)
+        configs = [config.learner_config(job.cell) for job in group.cells]
+        kept, steps = train_in_memory(configs, [(job.cell.learner, job.cell.condition) for job in group.cells], config.report_units, teacher)
+        trained = time.perf_counter()
+        scores = [score_policies(config, job.cell, states, teacher) for job, states in zip(group.cells, kept)]
+    finished, count = time.perf_counter(), len(group.cells)
+    per_step = steps[0] // config.units if config.units else 0
+    return [
+        {
+            "format": CELL_FORMAT,
+            "format_version": FORMAT_VERSION,
+            "digest": job.digest,
+            "cell": job.cell.to_data(),
+            "seeds": cell_seeds(config, job.cell),
+            "trained_steps": steps[index],
+            "steps_at": {str(unit): per_step * unit for unit in sorted(kept[index])},
+            "scores": scores[index],
+            "timings": {
+                "train_seconds": round((trained - started) / count, 3),
+                "evaluate_seconds": round((finished - trained) / count, 3),
+                "cpu_seconds": round((time.process_time() - cpu_started) / count, 3),
+                "host": platform.node(),
+                "population": count,
+            },
+        }
+        for index, job in enumerate(group.cells)
+    ]

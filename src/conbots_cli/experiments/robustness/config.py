@@ -257,6 +257,7 @@ class RobustnessConfig(AlgorithmChoice):
                 "paired_seeds": self.paired_seeds,
                 "algo": self.algo,
                 self.algo: self.params.model_dump(mode="json"),
+                "engine": self.engine,
             }
         )
 

@@ -15,10 +15,10 @@ from conbots_cli.runtime.executors import Executor
 from conbots_cli.runtime.io import write_json_atomic
 from conbots_cli.runtime.run_folder import now_iso
 from conbots_cli.tasks import get_task
-from conbots_cli.experiments.robustness.cells import CellJob, run_cell
+from conbots_cli.experiments.robustness.cells import CellJob, cell_groups, run_cell, run_cells
 from conbots_cli.experiments.robustness.config import Cell
 from conbots_cli.experiments.robustness.config import RobustnessConfig
-from conbots_cli.experiments.robustness.folder import SweepLayout, build_manifest, prepare_folder, read_cell, sweep_folder
+from conbots_cli.experiments.robustness.folder import SweepLayout, build_manifest, prepare_folder, read_cell, read_manifest, sweep_folder
 from conbots_cli.experiments.robustness.render import write_scores, write_tables
 from conbots_cli.experiments.robustness.tables import build_rows, tables_data
 from conbots_cli.learners.training import teacher_identity as learner_teacher_identity
@@ -52,6 +52,33 @@ def teacher_identity(spec: str) -> dict[str, Any]:
     return learner_teacher_identity(spec)
 
 
+def sweep_engine(layout: SweepLayout, config: RobustnessConfig, force: bool) -> str:
+    """The engine of a sweep: the config's when set; with ``auto`` the existing sweep's (its
+    manifest without ``engine``: sb3) unless ``force``, else the algorithm's default
+    (:attr:`~conbots_cli.learners.config.AlgorithmChoice.engine_name`)."""
+    if config.engine != "auto":
+        return config.engine
+    manifest = None if force else read_manifest(layout)
+    if manifest is not None and isinstance(manifest.get("config"), dict):
+        return "batched" if manifest["config"].get("engine") == "batched" else "sb3"
+    return config.engine_name
+
+
+def _finished_cells(executor: Executor, jobs: list[CellJob], batched: bool) -> Any:
+    """``(cell, data)`` as cells finish: one cell per task (sb3), or the cells of a worker's
+    population per task (batched, :func:`~conbots_cli.experiments.robustness.cells.run_cells`)."""
+    if not batched:
+        with closing(executor.map_unordered(run_cell, jobs)) as finished:
+            for index, data in finished:
+                yield jobs[index].cell, data
+        return
+    groups = cell_groups(jobs, int(getattr(executor, "workers", 1) or 1))
+    with closing(executor.map_unordered(run_cells, groups)) as finished:
+        for index, datas in finished:
+            for job, data in zip(groups[index].cells, datas):
+                yield job.cell, data
+
+
 def run_sweep(
     out: str | Path,
     config: RobustnessConfig,
@@ -74,8 +101,8 @@ def run_sweep(
     if not get_task(config.train_task).info.trainable:
         raise ConbotsError(f"train_task {config.train_task!r}: the task's plugin says learners cannot be trained on it")
     teacher = teacher_identity(config.teacher)
-    config = config.resolved().model_copy(update={"teacher": teacher["spec"]})
     layout = SweepLayout(Path(out))
+    config = config.resolved().model_copy(update={"teacher": teacher["spec"], "engine": sweep_engine(layout, config, force)})
     manifest = prepare_folder(layout, build_manifest(config, teacher), force)
     digest = manifest["digest"]
     cells = config.cells()
@@ -92,15 +119,13 @@ def run_sweep(
     seconds: list[float] = []
     execution = {"started": now_iso(), **executor.describe(), "cells_pending": len(jobs)}
     try:
-        with closing(executor.map_unordered(run_cell, jobs)) as finished:
-            for index, data in finished:
-                cell = jobs[index].cell
-                write_json_atomic(layout.cell_path(cell, digest), data)
-                results[cell] = data
-                timings = data.get("timings", {})
-                seconds.append(float(timings.get("train_seconds", 0.0)) + float(timings.get("evaluate_seconds", 0.0)))
-                if on_cell is not None:
-                    on_cell(cell, data)
+        for cell, data in _finished_cells(executor, jobs, config.engine == "batched"):
+            write_json_atomic(layout.cell_path(cell, digest), data)
+            results[cell] = data
+            timings = data.get("timings", {})
+            seconds.append(float(timings.get("train_seconds", 0.0)) + float(timings.get("evaluate_seconds", 0.0)))
+            if on_cell is not None:
+                on_cell(cell, data)
     finally:
         execution.update({"finished": now_iso(), "cells_run": len(seconds), "cell_seconds": seconds})
         manifest["executions"] = [*manifest.get("executions", []), execution]
