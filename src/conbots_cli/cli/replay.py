@@ -56,6 +56,8 @@ def register(app: typer.Typer) -> None:
         else:
             raise ConbotsError(f"replay {source}: not found")
         console.print(escape(frames.title))
+        if frames.info.get("note"):
+            console.print(f"[yellow]note:[/] {escape(frames.info['note'])}")
         if out is not None:
             written = replay_mod.write_animation(frames, out)
             console.print(f"wrote {escape(str(written))} ({len(frames.target)} frames at {frames.fps:g} steps/s)")

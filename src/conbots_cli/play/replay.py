@@ -105,8 +105,9 @@ def run_episode(run: Path, learner: int, unit: int, task: str, episode: int, con
     learner_path = data["paths"][row, :length]
     teacher_path = data["teacher_paths"][row, :length] if "teacher_paths" in data else None
     note = ""
-    if teacher_path is not None and not np.isfinite(teacher_path).all():
-        teacher_path, note = None, "the teacher's path was not stored by the evaluation that wrote this file"
+    if teacher_path is None or not np.isfinite(teacher_path).all():
+        teacher_path = None
+        note = "no teacher drawn: the evaluation that wrote this file did not store the teacher's path (rerun conbots evaluate)"
     targets = data["targets"][episode, : int(data["target_lengths"][episode])]
     chosen = str(data["condition"][row])
     spring = coupling == "teacher" and chosen == "connected"
