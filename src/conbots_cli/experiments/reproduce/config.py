@@ -136,7 +136,7 @@ class LearnersStageConfig(LearnerRunConfig):
         """The :class:`LearnerRunConfig` of the stage, with the trained teacher and the modality."""
         data = self.to_data()
         data["env"] = {**data["env"], "coupling": {"modality": modality}}
-        return LearnerRunConfig.model_validate({**data, "teacher": teacher_spec})
+        return LearnerRunConfig.model_validate({**data, "teacher": teacher_spec, "engine": self.engine})
 
 
 class EvaluationStageConfig(StrictModel):
@@ -203,7 +203,7 @@ class ReproduceConfig(StrictModel):
             return run
         data = run.to_data()
         data["env"]["task_options"] = {**data["env"].get("task_options", {}), run.env.task: {**run.env.task_options.get(run.env.task, {}), **table}}
-        return LearnerRunConfig.model_validate(data)
+        return LearnerRunConfig.model_validate({**data, "engine": run.engine})
 
 
 # --------------------------------------------------------------------------------------------

@@ -21,7 +21,7 @@ from conbots_cli.errors import ConbotsError
 from conbots_cli.evaluation.run_evaluation import evaluate_run
 from conbots_cli.experiments.reproduce.config import ORACLE
 from conbots_cli.experiments.reproduce.pipeline import Pipeline, Stage
-from conbots_cli.learners.training import train_run
+from conbots_cli.learners.training import resolve_engine, train_run
 from conbots_cli.reporting.report import build_report
 from conbots_cli.runtime import runs
 from conbots_cli.runtime.io import sha256_file, write_json_atomic
@@ -165,11 +165,13 @@ def teacher(p: Pipeline, expert_data: Mapping[str, Any]) -> dict[str, Any]:
 def learners(p: Pipeline, teacher_data: Mapping[str, Any], modality: str) -> str:
     """The learners in both conditions. Returns the stage key (an input of the evaluation)."""
     config = p.config.learner_run_config(teacher_data["spec"], modality)
-    stage = Stage(p, "learners", f"{config.algo.upper()} learners, connected and alone")
+    run_dir = p.out / "run"
+    # an existing run keeps the engine its manifest says (none: sb3) unless learners.engine is set
+    config = config.model_copy(update={"engine": resolve_engine(runs.RunLayout(run_dir), config, p.force)})
+    stage = Stage(p, "learners", f"{config.algo.upper()} learners ({config.engine} engine), connected and alone")
     data = config.to_data()
     identity = runs.identity(data)
     key = digest([data, teacher_data["checksum"]])
-    run_dir = p.out / "run"
     if p.finished("learners", key) is not None and (run_dir / "manifest.json").is_file():
         stage.skip("every learner snapshot already there")
         return key
