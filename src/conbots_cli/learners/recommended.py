@@ -22,8 +22,21 @@ from conbots_cli.learners.named import named_algorithm
 from conbots_cli.learners.sac import SAC_ALGORITHM
 
 SAC_FAST = named_algorithm(
-    "sac-fast", SAC_ALGORITHM, "recommended: train_freq 4, gamma 0.9 (docs/learners.md)",
+    "sac-fast", SAC_ALGORITHM, "train_freq 4, gamma 0.9 (the first recommendation, docs/learners.md)",
     train_freq=4, gradient_steps=1, gamma=0.9,
 )
 
-__all__ = ["SAC_FAST"]
+SAC_GREEDY = named_algorithm(
+    "sac-greedy", SAC_ALGORITHM,
+    "recommended: gamma 0, reward -1/(60 r), 64-64, batch 64, train_freq 4, ent_coef auto_0.01 (docs/learners.md)",
+    gamma=0.0, reward_transform="negative-distance", net_arch=[64, 64], batch_size=64,
+    learning_starts=500, train_freq=4, gradient_steps=1, ent_coef="auto_0.01",
+)
+"""The recommended learner (docs/learners.md, "Recommended learner"): SAC that learns the immediate
+reward (γ = 0; in ``LearnerEnv`` the reward is a deterministic function of the observation and the
+action) through a strictly increasing transform of it (:mod:`conbots_cli.learners.reward_transforms`),
+so its optimum is the paper's reward's; small networks and batches, one gradient step per 4
+environment steps, and a small initial entropy coefficient (SB3's ``auto_0.01``: with the default
+1.0 the entropy term outweighs the transformed reward's differences and the mean action stays ≈ 0)."""
+
+__all__ = ["SAC_FAST", "SAC_GREEDY"]

@@ -17,7 +17,7 @@ from conbots_cli.learners.a2c import A2C_ALGORITHM
 from conbots_cli.learners.hookspecs import LearnerHookSpecs
 from conbots_cli.learners.ppo import PPO_ALGORITHM
 from conbots_cli.learners.protocol import BatchPolicy, Learner, LearnerAlgorithm, LearnerState, Progress
-from conbots_cli.learners.recommended import SAC_FAST
+from conbots_cli.learners.recommended import SAC_FAST, SAC_GREEDY
 from conbots_cli.learners.references import HEURISTIC_ALGORITHM, MOTIONLESS_ALGORITHM
 from conbots_cli.learners.sac import SAC_ALGORITHM
 from conbots_cli.learners.td3 import TD3_ALGORITHM
@@ -32,6 +32,7 @@ BUILTIN_ALGORITHMS: dict[str, LearnerAlgorithm] = {
     SAC_ALGORITHM.name: SAC_ALGORITHM,
     TD3_ALGORITHM.name: TD3_ALGORITHM,
     SAC_FAST.name: SAC_FAST,
+    SAC_GREEDY.name: SAC_GREEDY,
     HEURISTIC_ALGORITHM.name: HEURISTIC_ALGORITHM,
     MOTIONLESS_ALGORITHM.name: MOTIONLESS_ALGORITHM,
 }

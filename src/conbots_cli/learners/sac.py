@@ -22,6 +22,7 @@ from pydantic import Field, field_validator
 
 from conbots_cli.learners.a2c import policy_arrays
 from conbots_cli.learners.off_policy import OffPolicyLearner
+from conbots_cli.learners.reward_transforms import RewardTransform, wrap_env
 from conbots_cli.learners.sb3_common import quiet
 from conbots_cli.learners.seeds import seeded_generators
 from conbots_cli.learners.squashed_policy import SquashedPolicy
@@ -55,10 +56,13 @@ class OffPolicyConfig(StrictModel):
     learning_starts: int = Field(100, ge=0)
     batch_size: int = Field(256, ge=1)
     tau: float = Field(0.005, gt=0, le=1)
-    gamma: float = Field(0.99, gt=0, le=1)
+    gamma: float = Field(0.99, ge=0, le=1, description="discount factor (0: the learner maximises the immediate reward)")
     train_freq: int = Field(1, ge=1, description="environment steps between two training phases")
     gradient_steps: int = Field(1, ge=-1, description="gradient steps per training phase (-1: as many as steps)")
     net_arch: list[int] | None = Field(None, description="hidden layer sizes of actor and critics (None: SB3's default)")
+    reward_transform: RewardTransform = Field(
+        "none", description="what the learner learns from: 'none' (the paper's reward) or 'negative-distance' (-1/(60 r), docs/learners.md)"
+    )
 
     @field_validator("net_arch")
     @classmethod
@@ -69,7 +73,7 @@ class OffPolicyConfig(StrictModel):
 
     def sb3_kwargs(self) -> dict[str, Any]:
         """Keyword arguments of the SB3 constructor (``net_arch`` as ``policy_kwargs``)."""
-        kwargs = self.model_dump(exclude={"net_arch"})
+        kwargs = self.model_dump(exclude={"net_arch", "reward_transform"})
         if self.net_arch is not None:
             kwargs["policy_kwargs"] = {"net_arch": list(self.net_arch)}
         return kwargs
@@ -115,7 +119,7 @@ class SACAlgorithm:
         from stable_baselines3 import SAC  # lazily: SB3 and torch take seconds to import
 
         with seeded_generators(seed):
-            model = SAC("MlpPolicy", env, device="cpu", verbose=0, seed=None, **params.sb3_kwargs())
+            model = SAC("MlpPolicy", wrap_env(env, params.reward_transform), device="cpu", verbose=0, seed=None, **params.sb3_kwargs())
         return OffPolicyLearner(quiet(model), sac_optimizers, sac_extra)
 
     def batch_policy(self, states: Sequence[Mapping[str, Any]]) -> SquashedPolicy:

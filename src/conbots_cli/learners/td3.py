@@ -24,6 +24,7 @@ from pydantic import Field
 
 from conbots_cli.learners.a2c import policy_arrays
 from conbots_cli.learners.off_policy import OffPolicyLearner
+from conbots_cli.learners.reward_transforms import wrap_env
 from conbots_cli.learners.sb3_common import quiet
 from conbots_cli.learners.sac import OffPolicyConfig
 from conbots_cli.learners.seeds import seeded_generators
@@ -70,7 +71,7 @@ class TD3Algorithm:
         from stable_baselines3 import TD3  # lazily: SB3 and torch take seconds to import
 
         with seeded_generators(seed):
-            model = TD3("MlpPolicy", env, device="cpu", verbose=0, seed=None, **params.sb3_kwargs())
+            model = TD3("MlpPolicy", wrap_env(env, params.reward_transform), device="cpu", verbose=0, seed=None, **params.sb3_kwargs())
         return OffPolicyLearner(quiet(model), td3_optimizers)
 
     def batch_policy(self, states: Sequence[Mapping[str, Any]]) -> SquashedPolicy:

@@ -54,6 +54,7 @@ from conbots_cli.board import physics
 from conbots_cli.learners.population.replay import PopulationReplay
 from conbots_cli.learners.population.sac_state import SACLayout, initial_weights, learner_state, load_learner_state
 from conbots_cli.learners.population.stacked import StackedAdam, linear, polyak, put_rows, take_rows
+from conbots_cli.learners.reward_transforms import transform_rewards
 from conbots_cli.learners.sac import SACConfig
 
 Tensor = torch.Tensor
@@ -287,7 +288,8 @@ class BatchedSAC:
                 new_obs, rewards, terminated, truncated, final = board.step(unscale_action(scaled))
                 dones = np.asarray(terminated, dtype=bool) | np.asarray(truncated, dtype=bool)
                 self.num_timesteps += 1
-                self.replay.add(obs, final, scaled, rewards, dones, np.asarray(truncated, dtype=bool) & ~np.asarray(terminated, dtype=bool))
+                learned = transform_rewards(rewards, self.params.reward_transform)  # docs/learners.md
+                self.replay.add(obs, final, scaled, learned, dones, np.asarray(truncated, dtype=bool) & ~np.asarray(terminated, dtype=bool))
                 self.episodes += dones
                 obs = np.asarray(new_obs, dtype=np.float32)
                 done_steps += 1
