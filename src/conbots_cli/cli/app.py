@@ -106,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         # Usage errors: click's ClickException, which recent typer releases vendor under another
         # module, so it is recognised by its interface rather than by class.
         if callable(getattr(exc, "show", None)) and isinstance(getattr(exc, "exit_code", None), int):
-            exc.show()
+            error_console.print(f"[bold red]error:[/] {escape(help_style.usage_error_line(exc, argv))}")
             return exc.exit_code
         raise
     if result == INTERRUPTED:  # typer turns Ctrl-C into a silent Exit(130)

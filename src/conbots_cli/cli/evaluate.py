@@ -14,7 +14,9 @@ from rich.console import Console
 from rich.table import Table
 
 from conbots_cli.evaluation.run_evaluation import EvaluateSummary, evaluate_run
+from conbots_cli.errors import ConbotsError
 from conbots_cli.runtime.executors import Event
+from conbots_cli.runtime.file_kinds import wrong_kind_hint
 from conbots_cli.board.config import parse_task_options
 from conbots_cli.cli.options import task_option_flag
 from conbots_cli.cli.train_learner import make_progress
@@ -92,6 +94,9 @@ def register(app: typer.Typer) -> None:
         force: bool = typer.Option(False, "--force", help="Redo these tasks' evaluations from scratch.", rich_help_panel="Execution"),
     ) -> None:
         """Score every snapshot of RUN on each task's evaluation episodes; write RUN/scores.parquet and .csv."""
+        hint = wrong_kind_hint(run, "learner-run")  # a teacher or reproduce folder: say what to pass
+        if hint:
+            raise ConbotsError(hint)
         tasks = list(task)
         if not tasks:
             manifest = require_manifest(RunLayout(run))

@@ -15,6 +15,8 @@ are skipped (``tests/cli/test_help.py`` then fails and says which).
 
 from __future__ import annotations
 
+import sys
+from collections.abc import Sequence
 from typing import Any
 
 from typer import core
@@ -52,4 +54,31 @@ def install() -> None:
         core._get_default_string = plain_default
 
 
-__all__ = ["install"]
+def _given_value(param: Any, argv: Sequence[str]) -> str | None:
+    """The text the user gave for option ``param`` in ``argv`` (``--opt VALUE`` or ``--opt=VALUE``)."""
+    for index, token in enumerate(argv):
+        for name in getattr(param, "opts", ()):
+            if token == name and index + 1 < len(argv):
+                return argv[index + 1]
+            if token.startswith(name + "="):
+                return token[len(name) + 1:]
+    return None
+
+
+def usage_error_line(exc: Any, argv: Sequence[str] | None) -> str:
+    """A click usage error as one line: ``--learners 'three': Input should be a valid integer, …
+    (see conbots train-learner -h)`` instead of click's four lines (usage, try, blank, error)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    param = getattr(exc, "param", None)
+    raw = str(getattr(exc, "message", "") or "")
+    message = exc.format_message() if hasattr(exc, "format_message") else raw
+    value = _given_value(param, argv) if param is not None and type(exc).__name__ == "BadParameter" else None
+    if value is not None and raw:
+        name = max(getattr(param, "opts", ["?"]), key=len)
+        message = f"{name} {value!r}: {raw}"
+    ctx = getattr(exc, "ctx", None)
+    command = getattr(ctx, "command_path", None) or "conbots"
+    return f"{message.rstrip('.')} (see {command} -h)"
+
+
+__all__ = ["install", "usage_error_line"]

@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 from conbots_cli.board import physics
 from conbots_cli.board.observation import decode_observation
 from conbots_cli.errors import ConbotsError
+from conbots_cli.runtime.file_kinds import wrong_kind_hint
 from conbots_cli.runtime.io import ZIP_READ_ERRORS, atomic_path, sha256_file, write_json_atomic
 from conbots_cli.runtime.jsonsafe import json_ready
 
@@ -219,7 +220,10 @@ def load_expert_dataset(path: str | Path) -> ExpertDataset:
     """
     path = Path(path)
     if not path.is_file():
-        raise ConbotsError(f"expert dataset {path}: not found")
+        raise ConbotsError(wrong_kind_hint(path, "expert") or f"expert dataset {path}: not found")
+    hint = wrong_kind_hint(path, "expert")  # a recording CSV, a record-import folder, …: say so
+    if hint:
+        raise ConbotsError(f"expert dataset {hint}")
     try:
         with np.load(path, allow_pickle=False) as archive:
             missing = [key for key in (*_ARRAY_KEYS, "modality") if key not in archive.files]

@@ -16,6 +16,7 @@ import pyarrow.parquet as pq
 from numpy.typing import NDArray
 
 from conbots_cli.errors import ConbotsError
+from conbots_cli.runtime.file_kinds import wrong_kind_hint
 
 REFERENCES_CSV = "references.csv"
 """The run's reference lines (written by ``conbots evaluate``: :mod:`conbots_cli.evaluation.scores`)."""
@@ -82,7 +83,10 @@ def load_run(run: str | Path) -> RunScores:
     """The manifest and scores table of the run folder ``run``."""
     root = Path(run)
     if not root.is_dir():
-        raise ConbotsError(f"run folder {root}: not found")
+        raise ConbotsError(wrong_kind_hint(root, "learner-run") or f"run folder {root}: not found")
+    hint = wrong_kind_hint(root, "learner-run")  # a teacher folder, a reproduce folder, …: say so
+    if hint:
+        raise ConbotsError(hint)
     manifest_path = root / "manifest.json"
     try:
         manifest = json.loads(manifest_path.read_text(encoding="utf-8"))

@@ -37,6 +37,7 @@ from safetensors.numpy import load_file, save
 from conbots_cli.board.observation import OBSERVATION_SIZE
 from conbots_cli.board.teacher_interface import ACTION_SIZE, BatchTeacher, OracleTeacher
 from conbots_cli.errors import ConbotsError
+from conbots_cli.runtime.file_kinds import wrong_kind_hint
 from conbots_cli.runtime.io import atomic_path, read_json_file, sha256_file, write_json_atomic
 from conbots_cli.runtime.jsonsafe import json_ready
 from conbots_cli.teachers.archive import load_archive_teacher
@@ -179,6 +180,9 @@ def _spec_kind(spec: str) -> str:
     card_path, _ = teacher_files(path)
     if card_path.is_file():
         return "project"
+    hint = wrong_kind_hint(path, "teacher")  # expert data, a train-teacher folder, …: say so
+    if hint:
+        raise ConbotsError(f"teacher {hint}")
     raise ConbotsError(
         f"teacher {spec!r}: expected 'oracle', a teacher archive .zip, or a teacher directory / {CARD_FILE} (nothing found there)"
     )
