@@ -244,3 +244,13 @@ def test_rmsprop_only():
     assert not a2c.A2C_ALGORITHM.population_supports(params)
     with pytest.raises(ConbotsError, match="RMSprop only"):
         BatchedA2C(params, [1])
+
+
+@pytest.mark.parametrize("changes", [{}, {"ent_coef": 0.01, "normalize_advantage": True}, {"vf_coef": 0.25}])
+def test_hand_written_gradients_equal_autograds(changes):
+    population = BatchedA2C(CONFIG.a2c.model_copy(update=changes), [1, 2, 3])
+    generator = torch.Generator().manual_seed(0)
+    batch = [torch.rand(3, 5, 6, generator=generator), torch.randn(3, 5, 2, generator=generator),
+             torch.randn(3, 5, generator=generator), torch.randn(3, 5, generator=generator)]
+    for by_hand, reference in zip(population.raw_gradients(*batch), population.autograd_gradients(*batch)):
+        torch.testing.assert_close(by_hand, reference, rtol=1e-5, atol=1e-7)

@@ -134,6 +134,11 @@ class BatchedA2C:
         self.updates = np.zeros(len(init_seeds), dtype=np.int64)
         self.layers = {part: self._layer_names(part) for part in ("policy", "value")}
         self._frozen = {name: leaf.detach() for name, leaf in zip(self.names, self.leaves)}  # share the storage
+        # rollout layers (bias (N, 1, out), weightᵀ (N, in, out)): views, so they follow the updates
+        self._rollout_layers = {
+            part: [(self._frozen[f"{name}.bias"].unsqueeze(1), self._frozen[f"{name}.weight"].transpose(1, 2)) for name in names]
+            for part, names in self.layers.items()
+        }
 
     def _layer_names(self, part: str) -> list[str]:
         hidden = sorted((int(m.group(1)), name[: -len(".weight")]) for name in self.names if (m := _HIDDEN[part].match(name)))
@@ -166,10 +171,20 @@ class BatchedA2C:
         """The parameters by SB3 name, each ``(N, *shape)`` (sharing the leaves' storage, no gradients)."""
         return self._frozen
 
+    def _rollout_mlp(self, x: torch.Tensor, part: str) -> torch.Tensor:
+        """:meth:`_mlp` without gradients on the cached rollout layers (the same operations)."""
+        layers = self._rollout_layers[part]
+        last = len(layers) - 1
+        for index, (bias, weight_t) in enumerate(layers):
+            x = torch.baddbmm(bias, x, weight_t)
+            if index < last:
+                x = torch.tanh(x)
+        return x
+
     def values(self, observations: NDArray[np.float32]) -> torch.Tensor:
         """V of observations ``(N, 6)`` → ``(N,)`` float32, without gradients."""
         with torch.no_grad():
-            return self._mlp(self._frozen, torch.from_numpy(np.ascontiguousarray(observations)).unsqueeze(1), "value")[:, 0, 0]
+            return self._rollout_mlp(torch.from_numpy(np.ascontiguousarray(observations)).unsqueeze(1), "value")[:, 0, 0]
 
     # -- one unit ------------------------------------------------------------------------------
 
@@ -226,8 +241,8 @@ class BatchedA2C:
         for t in range(n_steps):
             with torch.no_grad():
                 x = torch.from_numpy(observations).unsqueeze(1)
-                mean = self._mlp(weights, x, "policy")[:, 0, :]
-                values = self._mlp(weights, x, "value")[:, 0, 0]
+                mean = self._rollout_mlp(x, "policy")[:, 0, :]
+                values = self._rollout_mlp(x, "value")[:, 0, 0]
                 actions = (noise[t] * std + mean).numpy()
             new_observations, reward, terminated, truncated, final = board.step(np.minimum(np.maximum(actions, -ACTION_LIMIT), ACTION_LIMIT))
             rewards = reward.astype(np.float32)
@@ -278,10 +293,63 @@ class BatchedA2C:
         """The gradients of every learner's loss on ``batch`` (as :meth:`losses`), clipped to
         ``max_grad_norm`` per learner as ``clip_grad_norm_`` clips a policy's (the norm of the
         parameters' norms); in :attr:`names` order, each ``(N, *shape)``."""
-        loss = self.losses(*batch)["loss"]
-        grads = list(torch.autograd.grad(loss.sum(), self.leaves))
+        grads = self.raw_gradients(*batch)
         coef = self._clip_coefficients(grads)
         return [g.mul_(coef.view(self.count, *([1] * (g.dim() - 1)))) for g in grads]
+
+    def autograd_gradients(self, *batch: torch.Tensor) -> list[torch.Tensor]:
+        """The unclipped gradients of :meth:`losses` by autograd (the reference of :meth:`raw_gradients`)."""
+        return list(torch.autograd.grad(self.losses(*batch)["loss"].sum(), self.leaves))
+
+    def raw_gradients(
+        self, observations: torch.Tensor, actions: torch.Tensor, advantages: torch.Tensor, returns: torch.Tensor
+    ) -> list[torch.Tensor]:
+        """The unclipped gradients of :meth:`losses` written out by hand (what autograd computes,
+        without its per-node overhead; equal to :meth:`autograd_gradients` to float rounding,
+        tested), in :attr:`names` order, each ``(N, *shape)``. Shapes: B rollout rows, σ ``(N, 2)``.
+
+        With δ = a − μ: ∂L/∂μ = −(adv / B) · δ / σ², ∂L/∂log σ = −(1/B) Σ_b adv · (δ²/σ² − 1)
+        (− ent_coef with the entropy bonus), ∂L/∂v = −2 · vf_coef · (ret − v) / B, then back through
+        each tanh MLP (∂tanh = 1 − h²)."""
+        params, rows = self.params, observations.shape[1]
+        if params.normalize_advantage:
+            advantages = (advantages - advantages.mean(dim=1, keepdim=True)) / (advantages.std(dim=1, keepdim=True) + 1e-8)
+        with torch.no_grad():
+            mean, policy_cache = self._forward_cached(observations, "policy")
+            values, value_cache = self._forward_cached(observations, "value")
+            std = self._frozen["log_std"].exp().unsqueeze(1)  # (N, 1, 2)
+            delta = actions - mean
+            var = std * std
+            weight = advantages.unsqueeze(-1) / rows  # (N, B, 1)
+            grads = {"log_std": -(weight * (delta * delta / var - 1.0)).sum(dim=1)}
+            if params.ent_coef:
+                grads["log_std"] = grads["log_std"] - params.ent_coef
+            grads.update(self._backward("policy", policy_cache, -weight * delta / var))
+            grads.update(self._backward("value", value_cache, (-2.0 * params.vf_coef / rows) * (returns - values[..., 0]).unsqueeze(-1)))
+        return [grads[name] for name in self.names]
+
+    def _forward_cached(self, x: torch.Tensor, part: str) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """:meth:`_rollout_mlp` keeping every layer's input (for :meth:`_backward`)."""
+        inputs = []
+        layers = self._rollout_layers[part]
+        for index, (bias, weight_t) in enumerate(layers):
+            inputs.append(x)
+            x = torch.baddbmm(bias, x, weight_t)
+            if index < len(layers) - 1:
+                x = torch.tanh(x)
+        return x, inputs
+
+    def _backward(self, part: str, inputs: list[torch.Tensor], grad: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Weight and bias gradients of ``part``'s layers from ∂L/∂output ``grad`` ``(N, B, out)``."""
+        found: dict[str, torch.Tensor] = {}
+        names = self.layers[part]
+        for index in range(len(names) - 1, -1, -1):
+            x = inputs[index]
+            found[f"{names[index]}.weight"] = torch.bmm(grad.transpose(1, 2), x)
+            found[f"{names[index]}.bias"] = grad.sum(dim=1)
+            if index:
+                grad = torch.bmm(grad, self._frozen[f"{names[index]}.weight"]) * (1.0 - x * x)  # x = tanh(previous)
+        return found
 
     def _clip_coefficients(self, grads: Sequence[torch.Tensor]) -> torch.Tensor:
         """``clip_grad_norm_``'s factor per learner ``(N,)``: max_norm / (‖(‖g_i‖)_i‖ + 1e−6), at most 1."""
