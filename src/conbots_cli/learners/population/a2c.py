@@ -15,9 +15,11 @@ n_envs = 1 per learner, written over a leading learner axis:
   ``γ · V(final observation)`` (SB3's timeout bootstrap); returns and advantages by SB3's
   ``compute_returns_and_advantage`` in numpy float32 (γ 0.99, λ 1).
 * **Update** (one per rollout): SB3's ``A2C.train`` loss per learner, ``policy_loss + ent_coef ·
-  entropy_loss + vf_coef · value_loss``; the gradient norm clipped to ``max_grad_norm`` per learner
-  (over that learner's parameters only); RMSprop (α 0.99, ε ``rms_prop_eps``) as torch's
-  single-tensor implementation, element by element.
+  entropy_loss + vf_coef · value_loss`` (:meth:`BatchedA2C.losses`), its gradients written out by
+  hand (:meth:`BatchedA2C.raw_gradients`: autograd's math without its per-node cost, tested
+  against autograd), the gradient norm clipped to ``max_grad_norm`` per learner (the norm of that
+  learner's per-parameter norms, as ``clip_grad_norm_``), RMSprop (α 0.99, ε ``rms_prop_eps``) as
+  torch's single-tensor implementation, element by element (``_foreach`` ops).
 
 Random streams: learner n draws everything from its own unit seed ``torch_seeds[n]``: the unit's
 action noise ``(steps, 2)`` from a ``torch.Generator`` seeded with it, drawn through torch's serial
@@ -30,8 +32,11 @@ the batch: tested bitwise, 1 learner vs 5).
 
 Differences from SB3, float-level only: the matrix products go through ``baddbmm`` instead of
 ``addmm`` (torch picks another kernel for tiny products, which can differ in the last bit), the
-gradient norm and the value loss reduce over a learner's row instead of a flat tensor. The tests
-bound them (losses, gradients, one update, a whole unit).
+value loss and the norms reduce over a learner's row, and the gradients are summed in another
+order. One update agrees with SB3's ``train()`` to 1e−6 relative; over a unit the difference stays
+at float level until the board's 2-decimal rounding lands a position on the other side of a
+rounding boundary, after which the two rollouts differ (tested: the first such step is a 0.01
+difference of one coordinate). The tests bound each of these.
 """
 
 from __future__ import annotations
