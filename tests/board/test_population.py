@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conbots_cli.board import physics
 from conbots_cli.board.envs import LearnerEnv
 from conbots_cli.board.population import PopulationBoard
 from conbots_cli.board.teacher_interface import OracleTeacher
@@ -185,3 +186,22 @@ def test_bad_seeds_and_actions_are_value_errors():
         board.step(np.zeros((3, 2)))
     with pytest.raises(ValueError, match="NaN"):
         board.step(np.array([[0.0, np.nan], [0.0, 0.0]]))
+
+
+def test_step_pairs_with_a_condition_mask_equals_each_condition_on_its_own():
+    rng = np.random.default_rng(4)
+    n = 64
+    state = physics.PairState(*(np.round(rng.uniform(3, 57, (n, 2)), 2) for _ in range(4)), 0)
+    args = (rng.uniform(-3, 3, (n, 2)), rng.uniform(-3, 3, (n, 2)), rng.uniform(0, 60, (n, 2)), rng.normal(0, 16, (n, 2)))
+    # some learners exactly on their seen target: the distance floor
+    state.learner[:3] = state.seen_target[:3]
+    mask = rng.uniform(size=n) < 0.5
+    stiffness = physics.MODALITIES["HL"]
+    mixed = physics.step_pairs(state, *args, stiffness=stiffness, connected=mask, step_scale=0.7)
+    for flag in (True, False):
+        alone = physics.step_pairs(state, *args, stiffness=stiffness, connected=flag, step_scale=0.7)
+        rows = mask == flag
+        for name in ("teacher", "learner", "target", "seen_target"):
+            np.testing.assert_array_equal(getattr(mixed.state, name)[rows], getattr(alone.state, name)[rows])
+        np.testing.assert_array_equal(mixed.reward[rows], alone.reward[rows])
+        np.testing.assert_array_equal(mixed.learner_force[rows], alone.learner_force[rows])

@@ -114,14 +114,24 @@ def clip_actions(actions: FloatArray) -> FloatArray:
     return np.clip(np.asarray(actions, dtype=np.float64), -ACTION_LIMIT, ACTION_LIMIT)
 
 
+Connected = bool | NDArray[np.bool_]
+"""Whether the pairs are coupled: one bool for all, or one per pair ``(n,)`` (a population of
+learners in both conditions, :mod:`conbots_cli.board.population`); a row's numbers are the same
+either way."""
+
+
 def spring_forces(
-    teacher: FloatArray, learner: FloatArray, stiffness: Stiffness, connected: bool = True
+    teacher: FloatArray, learner: FloatArray, stiffness: Stiffness, connected: Connected = True
 ) -> tuple[FloatArray, FloatArray]:
     """Spring forces ``(F_T, F_L)``, each ``(n, 2)`` in board units per step.
 
     F_T = k_T·(Λ − Υ)/100 acts on the teacher, F_L = k_L·(Υ − Λ)/100 on the learner; both are zero
-    when not connected.
+    when not connected (per pair when ``connected`` is an ``(n,)`` array).
     """
+    if isinstance(connected, np.ndarray):
+        f_t, f_l = spring_forces(teacher, learner, stiffness, True)
+        mask = connected.astype(bool)[:, None]
+        return np.where(mask, f_t, 0.0), np.where(mask, f_l, 0.0)
     if not connected:
         zeros = np.zeros_like(np.asarray(teacher, dtype=np.float64))
         return zeros, zeros.copy()
@@ -135,7 +145,7 @@ def move_pair(
     teacher_action: FloatArray,
     learner_action: FloatArray,
     stiffness: Stiffness,
-    connected: bool = True,
+    connected: Connected = True,
     step_scale: float = 1.0,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """One move of the coupled pair.
@@ -200,7 +210,7 @@ def noisy_target(
 
 
 def learner_reward(
-    seen_target: FloatArray, learner: FloatArray, learner_force: FloatArray, connected: bool
+    seen_target: FloatArray, learner: FloatArray, learner_force: FloatArray, connected: Connected
 ) -> NDArray[np.float64]:
     """Learner reward ``(n,)``: 1/d + 15·[‖Ψ̃ − Λ‖ < 1.5].
 
@@ -211,7 +221,10 @@ def learner_reward(
     distance = np.linalg.norm(np.asarray(seen_target) - np.asarray(learner), axis=-1)
     reached = distance < REACH_RADIUS
     distance = np.maximum(distance, MIN_DISTANCE)
-    if connected:
+    if isinstance(connected, np.ndarray):
+        # d + 0.0 = d exactly: the unconnected rows get the unconnected formula's numbers
+        distance = distance + np.where(connected, FORCE_PENALTY * np.linalg.norm(learner_force, axis=-1), 0.0)
+    elif connected:
         distance = distance + FORCE_PENALTY * np.linalg.norm(learner_force, axis=-1)
     return 1.0 / distance + REACH_BONUS * reached
 
@@ -280,7 +293,7 @@ def step_pairs(
     next_offsets: FloatArray,
     *,
     stiffness: Stiffness,
-    connected: bool,
+    connected: Connected,
     step_scale: float = 1.0,
 ) -> StepResult:
     """Advance ``n`` pairs by one step in the reference order.

@@ -1,8 +1,8 @@
 """N learner environments stepped together: the board of population-batched training.
 
 :class:`PopulationBoard` is N independent :class:`~conbots_cli.board.envs.LearnerEnv`'s in one
-object: one :func:`physics.step_pairs` call per group of learners sharing a condition (at most two
-calls a step: connected and alone), the teacher once per step for all N observations, and every
+object: one :func:`physics.step_pairs` call a step for all N (each pair's condition passed as an
+``(N,)`` mask when they differ), the teacher once per step for all N observations, and every
 learner's own random stream. Step ``i`` of learner ``n`` gives exactly what ``LearnerEnv`` with the
 same config, teacher, condition and seed gives (observations, rewards and truncations bit for bit;
 tested against N ``LearnerEnv``'s over full noisy episodes, connected and alone, FC and WESL).
@@ -119,9 +119,9 @@ class PopulationBoard:
         self.max_steps = None if max_steps is None else int(max_steps)
         self.teacher = self._check_teacher(teacher)
         self.teacher_rows = bool(teacher_rows) or not isinstance(self.teacher, BatchTeacher)
-        # physics groups: the learners of each condition, one step_pairs call each
-        self._groups = [(flag, np.flatnonzero(self.connected == flag)) for flag in (True, False)]
-        self._groups = [(flag, index) for flag, index in self._groups if index.size]
+        # one step_pairs call for everyone: the per-pair condition, or one bool when all share it
+        self._connected_arg: bool | NDArray[np.bool_] = bool(self.connected[0]) if (self.connected == self.connected[0]).all() else self.connected
+        self._everyone = np.arange(count)
         self._rngs: list[np.random.Generator] = []
         self._episodes = np.zeros((count, 2, 2))
         self._offsets = np.zeros((count, 2, 2))
@@ -225,21 +225,14 @@ class PopulationBoard:
         state = self._require_state()
         learner_actions = _finite_actions(actions, self.count, "learner")
         teacher_actions = self.teacher_actions()
-        everyone = np.arange(self.count)
         rows = np.minimum(self.episode_steps + 1, self._last_row)
-        next_targets, next_offsets = self._episodes[everyone, rows], self._offsets[everyone, rows]
-        rewards = np.empty(self.count)
-        new = physics.PairState(np.empty((self.count, 2)), np.empty((self.count, 2)), np.empty((self.count, 2)), np.empty((self.count, 2)), 0)
-        for flag, index in self._groups:
-            part = physics.PairState(state.teacher[index], state.learner[index], state.target[index], state.seen_target[index], 0)
-            result = physics.step_pairs(
-                part, teacher_actions[index], learner_actions[index], next_targets[index], next_offsets[index],
-                stiffness=self.stiffness, connected=bool(flag), step_scale=self.step_scale,
-            )
-            for name in ("teacher", "learner", "target", "seen_target"):
-                getattr(new, name)[index] = getattr(result.state, name)
-            rewards[index] = result.reward
-        self.state = new
+        next_targets, next_offsets = self._episodes[self._everyone, rows], self._offsets[self._everyone, rows]
+        result = physics.step_pairs(
+            state, teacher_actions, learner_actions, next_targets, next_offsets,
+            stiffness=self.stiffness, connected=self._connected_arg, step_scale=self.step_scale,
+        )
+        self.state = result.state
+        rewards = result.reward
         self.episode_steps += 1
         truncated = self.episode_steps >= self._lengths
         observations = self.observations()
