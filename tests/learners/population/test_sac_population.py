@@ -98,3 +98,30 @@ def test_a_state_that_does_not_fit_is_a_one_line_error():
     bigger = BatchedSAC(SACConfig(net_arch=[16, 16], batch_size=8, buffer_size=61), [1])
     with pytest.raises(ConbotsError, match="^unit-1: replay buffer of 60 rows"):
         bigger.load_state(0, state, "unit-1")
+
+
+@pytest.mark.parametrize(
+    ("rows", "fan_in", "fan_out"),
+    [(256, 6, 256), (256, 256, 256), (256, 256, 2), (256, 8, 256), (256, 256, 1), (64, 64, 64), (64, 64, 1), (1, 256, 2), (1, 64, 64)],
+)
+def test_a_stacked_product_does_not_depend_on_how_many_learners_are_stacked(rows, fan_in, fan_out):
+    """The layers batched SAC computes (forward and both gradients): learner n's numbers are the same
+    among 40 as in a stack of 1, 2 or 3. (A stack of one with one output column takes another BLAS path
+    and can differ in the last bit; the critics always stack the twin pair, so never one.)"""
+    from conbots_cli.learners.population.stacked import linear
+
+    generator = torch.Generator().manual_seed(fan_in * fan_out + rows)
+    x = torch.randn(40, rows, fan_in, generator=generator)
+    w = torch.randn(40, fan_in, fan_out, generator=generator)
+    b = torch.randn(40, fan_out, generator=generator)
+
+    def forward_and_grads(part: slice):
+        xs, ws = x[part].clone().requires_grad_(), w[part].clone().requires_grad_()
+        out = linear(xs, ws, b[part])
+        return (out.detach(), *torch.autograd.grad(out.square().sum(), (xs, ws)))
+
+    everyone = forward_and_grads(slice(None))
+    for size in (1, 2, 3) if fan_out > 1 else (2, 3):
+        part = forward_and_grads(slice(10, 10 + size))
+        for full, alone in zip(everyone, part):
+            assert torch.equal(full[10 : 10 + size], alone)
