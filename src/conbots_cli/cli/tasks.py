@@ -129,43 +129,82 @@ def parse_options(pairs: Sequence[str]) -> dict[str, Any]:
     return options
 
 
+OVERLAY_ABOVE = 30
+"""``tasks show`` without ``--count``: a task with more evaluation episodes than this (FC: 50)
+shows :data:`OVERLAY_COUNT` of them overlaid on one board instead of a grid of tiny boards."""
+OVERLAY_COUNT = 4
+
+
+def _board_axis(axis: Any, label_x: bool, label_y: bool) -> None:
+    axis.add_patch(_target_range_patch())
+    axis.set_xlim(0.0, BOARD_SIZE)
+    axis.set_ylim(0.0, BOARD_SIZE)
+    axis.set_aspect("equal")
+    axis.set_xticks([0, 30, 60])
+    axis.set_yticks([0, 30, 60])
+    axis.tick_params(labelsize=8)
+    if label_x:
+        axis.xaxis.set_tick_params(labelbottom=True)  # shared axes hide them above an empty cell
+        axis.set_xlabel("x (board units)", fontsize=8)
+    if label_y:
+        axis.set_ylabel("y (board units)", fontsize=8)
+
+
 def draw_episodes(
     task: Task,
     episodes: Sequence[NDArray[np.float64]],
     out: Path,
     title: str,
+    names: Sequence[str] | None = None,
+    overlay: bool = False,
 ) -> None:
-    """Draw ``episodes`` (each ``(T, 2)`` board units) in a grid of 0–60 boards and write a PNG
-    to ``out`` atomically. Each path is coloured by time (viridis, dark = first step), its start
-    is a green dot and its end a red cross; the dotted square is the target range [4, 56]."""
+    """Draw ``episodes`` (each ``(T, 2)`` board units) on 0–60 boards and write a PNG to ``out``
+    atomically: one board per episode titled with its name (``names``, e.g. WESL's letters) and
+    length, each path coloured by time (viridis, dark = first step; a colour bar says so), or with
+    ``overlay`` all on one board in distinct colours. Starts are green dots, ends red crosses; the
+    dotted square is the target range [4, 56]; axes in board units."""
+    from matplotlib import colormaps
+    from matplotlib.cm import ScalarMappable
     from matplotlib.collections import LineCollection
+    from matplotlib.colors import Normalize
     from matplotlib.figure import Figure  # no pyplot: no global backend state, Agg on savefig
 
-    count = len(episodes)
-    columns = math.ceil(math.sqrt(count))
-    rows = math.ceil(count / columns)
-    figure = Figure(figsize=(2.1 * columns, 2.25 * rows + 0.5), layout="constrained")
-    figure.suptitle(title)
-    axes = figure.subplots(rows, columns, squeeze=False)
-    for index, axis in enumerate(axes.flat):
-        if index >= count:
-            axis.set_axis_off()
-            continue
-        path = episodes[index]
-        segments = np.stack([path[:-1], path[1:]], axis=1)
-        lines = LineCollection(segments, cmap="viridis", linewidths=1.6)
-        lines.set_array(np.linspace(0.0, 1.0, len(segments)))
-        axis.add_collection(lines)
-        axis.plot(*path[0], "o", color="tab:green", markersize=5, label="start")
-        axis.plot(*path[-1], "x", color="tab:red", markersize=5, label="end")
-        axis.add_patch(_target_range_patch())
-        axis.set_xlim(0.0, BOARD_SIZE)
-        axis.set_ylim(0.0, BOARD_SIZE)
-        axis.set_aspect("equal")
-        axis.set_xticks([0, 30, 60])
-        axis.set_yticks([0, 30, 60])
-        axis.tick_params(labelsize=6)
-        axis.set_title(f"{task.name} #{index + 1} (T={len(path)})", fontsize=8)
+    names = list(names) if names is not None else [f"#{index + 1}" for index in range(len(episodes))]
+    if overlay:
+        figure = Figure(figsize=(5.2, 5.0), layout="constrained")
+        figure.suptitle(title, fontsize=10)
+        axis = figure.subplots()
+        colours = colormaps["tab10"]
+        for index, path in enumerate(episodes):
+            axis.plot(path[:, 0], path[:, 1], color=colours(index % 10), linewidth=1.3, alpha=0.85,
+                      label=f"{task.name} {names[index]} (T={len(path)} steps)")
+            axis.plot(*path[0], "o", color="tab:green", markersize=5)
+            axis.plot(*path[-1], "x", color="tab:red", markersize=6)
+        _board_axis(axis, True, True)
+        axis.legend(fontsize=7, loc="upper right", framealpha=0.9)
+    else:
+        count = len(episodes)
+        columns = math.ceil(math.sqrt(count))
+        rows = math.ceil(count / columns)
+        figure = Figure(figsize=(2.3 * columns + 0.9, 2.35 * rows + 0.6), layout="constrained")
+        figure.suptitle(title, fontsize=10)
+        axes = figure.subplots(rows, columns, squeeze=False, sharex=True, sharey=True)
+        for index, axis in enumerate(axes.flat):
+            if index >= count:
+                axis.set_axis_off()
+                continue
+            path = episodes[index]
+            segments = np.stack([path[:-1], path[1:]], axis=1)
+            lines = LineCollection(segments, cmap="viridis", linewidths=1.6)
+            lines.set_array(np.linspace(0.0, 1.0, len(segments)))
+            axis.add_collection(lines)
+            axis.plot(*path[0], "o", color="tab:green", markersize=5, label="start")
+            axis.plot(*path[-1], "x", color="tab:red", markersize=5, label="end")
+            _board_axis(axis, index // columns == rows - 1 or index + columns >= count, index % columns == 0)
+            axis.set_title(f"{task.name} {names[index]} (T={len(path)} steps)", fontsize=9)
+        bar = figure.colorbar(ScalarMappable(Normalize(0.0, 1.0), cmap="viridis"), ax=axes, shrink=0.6, aspect=30)
+        bar.set_ticks([0.0, 0.5, 1.0], labels=["first step", "middle", "last step"])
+        bar.set_label("time along the episode", fontsize=8)
     with atomic_path(out, suffix=".png") as temporary:
         figure.savefig(temporary, format="png", dpi=110)
 
@@ -214,10 +253,15 @@ def show(
     if purpose not in ("evaluate", "train"):
         raise ConbotsError(f"--purpose {purpose!r}: expected 'evaluate' or 'train'")
     task = get_registry().get(name)
-    episodes = task.episodes(purpose, count=count, seed=seed, options=parse_options(option))  # type: ignore[arg-type]
+    overlay = count is None and task.info.evaluation_size > OVERLAY_ABOVE
+    count = OVERLAY_COUNT if overlay else count
+    options = parse_options(option)
+    episodes = task.episodes(purpose, count=count, seed=seed, options=options)  # type: ignore[arg-type]
+    names = task.episode_names(purpose, len(episodes), seed, options)  # type: ignore[arg-type]
     noun = {"evaluate": "evaluation", "train": "training"}[purpose]
-    title = f"{task.name}: {len(episodes)} {noun} episodes (seed {seed})"
-    draw_episodes(task, episodes, out, title)
+    title = f"{task.name}: {len(episodes)} {noun} episodes (seed {seed})" + (
+        f", overlaid (--count N for a grid of N)" if overlay else "")
+    draw_episodes(task, episodes, out, title, names, overlay)
     console.print(f"wrote {out} ({len(episodes)} episodes of task {task.name!r})")
 
 

@@ -177,6 +177,14 @@ class TaskHookSpecs:
         """
 
     @hookspec(firstresult=True)
+    def conbots_task_episode_names(
+        self, task: str, purpose: Purpose, count: int, seed: int, options: Mapping[str, Any]
+    ) -> Sequence[str] | None:
+        """Optional: one short name per episode of :meth:`conbots_task_episodes` with the same
+        arguments (WESL: its letters), shown by ``conbots tasks show``; ``None`` when ``task`` is
+        not this plugin's or its episodes have no names (they are then numbered)."""
+
+    @hookspec(firstresult=True)
     def conbots_task_score(self, task: str, path: FloatArray, target: FloatArray) -> Score | None:
         """Score a learner's ``path`` ``(T, 2)`` against the episode ``target`` ``(T, 2)``.
 

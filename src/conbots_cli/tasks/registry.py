@@ -61,6 +61,21 @@ class Task:
             raise PluginError(f"plugin {self.plugin!r} (task {self.name!r}): conbots_task_episodes failed: {exc}") from exc
         return validate_episodes(result, self.name, self.plugin, count)
 
+    def episode_names(
+        self, purpose: Purpose, count: int, seed: int = 0, options: Mapping[str, Any] | None = None
+    ) -> list[str]:
+        """The episodes' names from the optional ``conbots_task_episode_names`` hook, or
+        ``"#1"``, ``"#2"``, … when the task names none (or its answer does not fit ``count``)."""
+        try:
+            names = self._manager.hook.conbots_task_episode_names(
+                task=self.name, purpose=purpose, count=int(count), seed=int(seed), options=dict(options or {})
+            )
+        except Exception:  # names only label a figure: a plugin's failure here falls back to numbers
+            names = None
+        if names is None or len(names) != count:
+            return [f"#{index + 1}" for index in range(count)]
+        return [str(name) for name in names]
+
     def score(self, path: NDArray[np.float64], target: NDArray[np.float64]) -> Score:
         """The task's validated score of ``path`` ``(T, 2)`` against ``target`` ``(T, 2)``."""
         try:

@@ -137,6 +137,14 @@ def conbots_task_score(task: str, path: FloatArray, target: FloatArray) -> Score
 
 
 @hookimpl
+def conbots_task_episode_names(task: str, purpose: str, count: int, seed: int, options: Any) -> list[str] | None:
+    """The letters of the episodes (``conbots tasks show`` titles its panels with them)."""
+    if task != TASK_NAME:
+        return None
+    return episode_letters(purpose, count, seed)
+
+
+@hookimpl
 def conbots_task_figure(task: str, figure_input: TaskFigureInput) -> Any:
     """The paper's Figure 3 (learning curve and letters) of a run, or ``None`` when no letter's
     paths were stored (:func:`conbots_wesl.figure.task_figure`)."""
