@@ -101,6 +101,10 @@ def staged_folder(
     except OSError as exc:
         shutil.rmtree(staged, ignore_errors=True)
         raise ConbotsError(f"{root}: could not write ({exc.strerror or exc}); the folder was left as it was") from None
+    except ConbotsError as exc:  # e.g. a full disk met by an atomic write: name the file as the user knows it
+        shutil.rmtree(staged, ignore_errors=True)
+        message = str(exc).replace(str(staged), str(root))
+        raise ConbotsError(f"{message}; the folder was left as it was" if root.exists() else message) from None
     except BaseException:
         shutil.rmtree(staged, ignore_errors=True)
         raise

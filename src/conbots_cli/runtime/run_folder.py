@@ -411,14 +411,20 @@ class RunFolder:
             yield self
 
     def refuse_other_kind(self) -> None:
-        """Raise ``foreign_manifest`` if the folder's manifest is JSON naming another kind of run."""
-        try:
-            found = json.loads(self.manifest_path.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            return
-        kind = found.get(self.format_key) if isinstance(found, dict) else None
-        if isinstance(found, dict) and kind != self.format and (kind is not None or found.get("format", found.get("kind")) is not None):
-            raise self._error(self.messages.foreign_manifest)
+        """Raise ``foreign_manifest`` if the folder's manifest is JSON naming another kind of run
+        (for a kind whose manifest has another name, like ``reproduce.json``, a ``manifest.json``
+        of any other kind counts too)."""
+        for path in dict.fromkeys([self.manifest_path, self.root / MANIFEST_FILE]):
+            try:
+                found = json.loads(path.read_text(encoding="utf-8"))
+            except (OSError, ValueError):
+                continue
+            if not isinstance(found, dict):
+                continue
+            named = found.get(self.format_key) if path == self.manifest_path else None
+            other = found.get("format", found.get("kind"))
+            if named != self.format and (named is not None or other is not None):
+                raise self._error(self.messages.foreign_manifest, path=path)
 
     # stage stamps -----------------------------------------------------------------------------
     def stamp_path(self, stage: str) -> Path:

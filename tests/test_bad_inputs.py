@@ -1,0 +1,621 @@
+"""Bad inputs and faults a new user meets (issue 13), one table: each case runs the CLI in this
+process (``conbots_cli.cli.main``) and must give exit code 2, exactly one line on stderr naming the
+file / field / value, no traceback, and leave the folder it was pointed at exactly as it was
+(checksums of every file before and after).
+
+The rows marked ``defect`` failed on the code before issue 13 (a traceback, a wrong message, a
+folder overwritten); the others already passed and are kept so they stay that way. Full-disk rows
+mount a small tmpfs (root only, skipped otherwise), permission rows run as ``nobody`` (through
+``seteuid`` in this process, and one through ``setpriv`` in a real unprivileged process; skipped
+when not root). The ``kill -9`` of a ``train-learner --workers 2`` is the one slow test here.
+"""
+
+from __future__ import annotations
+
+import base64
+import contextlib
+import hashlib
+import io
+import json
+import os
+import pickle
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+import types
+import zipfile
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from conbots_cli.cli.app import main
+from conbots_cli.data.import_writer import import_recording
+from conbots_cli.data.simulate import write_simulated_recording
+from conbots_cli.learners.config import LearnerRunConfig
+from conbots_cli.learners.training import train_run
+from conbots_cli.runtime import plugins
+from conbots_cli.tasks import get_registry
+from conbots_cli.tasks.hookspecs import Score, TaskInfo
+from error_lines import one_error_line
+
+ROOT = os.geteuid() == 0
+NOBODY = 65534
+
+
+# ------------------------------------------------------------------------------------------------
+# inputs, built once per session (copied by each test that could change them)
+
+
+@pytest.fixture(scope="session")
+def inputs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """A recording (4 trials, one per modality), its import, a tiny learner run, an archive."""
+    base = tmp_path_factory.mktemp("inputs")
+    recording = write_simulated_recording_path(base / "rec.csv")
+    import_recording(recording, base / "import")
+    train_run(base / "run", LearnerRunConfig(learners=1, units=1, steps_per_unit=20, conditions=("alone",)))
+    archive = write_archive(base / "HH_teacher.zip", stand_in_pickle(demo_state()))
+    return {"recording": recording, "import": base / "import", "run": base / "run", "archive": archive}
+
+
+def write_simulated_recording_path(path: Path) -> Path:
+    write_simulated_recording(path, 1, 1, 0)
+    return path
+
+
+def stand_in_pickle(state: dict[str, Any]) -> bytes:
+    """A pickle of ``stable_baselines.gail.dataset.dataset.ExpertDataset`` with ``state``, like the
+    published archives' (made through a throw-away module; stable_baselines is not installed)."""
+    name = "stable_baselines.gail.dataset.dataset"
+    module = types.ModuleType(name)
+
+    class ExpertDataset:
+        def __getstate__(self) -> dict[str, Any]:
+            return state
+
+    ExpertDataset.__module__, ExpertDataset.__qualname__ = name, "ExpertDataset"
+    module.ExpertDataset = ExpertDataset  # type: ignore[attr-defined]
+    keys = ("stable_baselines", "stable_baselines.gail", "stable_baselines.gail.dataset", name)
+    saved = {key: sys.modules.get(key) for key in keys}
+    try:
+        for key in keys:
+            sys.modules[key] = module if key == name else types.ModuleType(key)
+        return pickle.dumps(ExpertDataset(), protocol=4)
+    finally:
+        for key, value in saved.items():
+            sys.modules.pop(key, None) if value is None else sys.modules.__setitem__(key, value)
+
+
+def demo_state() -> dict[str, Any]:
+    rng = np.random.default_rng(1)
+    return {
+        "observations": rng.uniform(0.1, 0.9, (5, 6)),
+        "actions": rng.integers(-3, 4, (5, 2)).astype(np.float64),
+        "returns": np.array([False, False, True, False, True]),
+    }
+
+
+def parameters_zip() -> bytes:
+    shapes = {"model/pi_fc0/w:0": (6, 64), "model/pi_fc0/b:0": (64,), "model/pi_fc1/w:0": (64, 64),
+              "model/pi_fc1/b:0": (64,), "model/pi/w:0": (64, 2), "model/pi/b:0": (2,), "model/pi/logstd:0": (1, 2)}
+    buffer = io.BytesIO()
+    rng = np.random.default_rng(0)
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as inner:
+        for name, shape in shapes.items():
+            array = io.BytesIO()
+            np.save(array, rng.normal(0, 0.1, shape).astype(np.float32))
+            inner.writestr(f"{name}.npy", array.getvalue())
+    return buffer.getvalue()
+
+
+def write_archive(path: Path, payload: bytes, parameters: bytes | None = None) -> Path:
+    """A stable-baselines-shaped model zip (deflated members) whose expert pickle is ``payload``."""
+    data = {"gamma": 0.99, "expert_dataset": {":serialized:": base64.b64encode(payload).decode("ascii")}}
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("data", json.dumps(data))
+        archive.writestr("parameters", parameters_zip() if parameters is None else parameters)
+    return path
+
+
+def damage_member(path: Path, member: str, how: str) -> Path:
+    """Damage ``member`` of the zip ``path`` in place: ``zlib`` (an invalid deflate block type),
+    ``encrypted`` (the encryption flag set) or ``method`` (compression method 99)."""
+    data = bytearray(path.read_bytes())
+    with zipfile.ZipFile(path) as archive:
+        info = archive.getinfo(member)
+    if how == "zlib":
+        name_length, extra_length = int.from_bytes(data[info.header_offset + 26 : info.header_offset + 28], "little"), int.from_bytes(
+            data[info.header_offset + 28 : info.header_offset + 30], "little"
+        )
+        start = info.header_offset + 30 + name_length + extra_length
+        data[start] = 0xFF  # BTYPE = 11: "invalid block type"
+    else:
+        central = -1
+        for match in re.finditer(rb"PK\x01\x02", data):  # the member's central-directory entry
+            offset = match.start()
+            name_length = int.from_bytes(data[offset + 28 : offset + 30], "little")
+            if data[offset + 46 : offset + 46 + name_length] == member.encode():
+                central = offset
+        if how == "encrypted":
+            data[central + 8] |= 0x01
+        else:
+            data[central + 10 : central + 12] = (99).to_bytes(2, "little")
+    path.write_bytes(bytes(data))
+    return path
+
+
+def damaged_archive(inputs: dict[str, Path], tmp: Path, member: str, how: str) -> Path:
+    """A copy of the session's archive with ``member`` damaged (:func:`damage_member`)."""
+    path = tmp / "HH_teacher.zip"
+    shutil.copy(inputs["archive"], path)
+    return damage_member(path, member, how)
+
+
+def truncated_archive(inputs: dict[str, Path], tmp: Path) -> Path:
+    path = tmp / "HH_teacher.zip"
+    path.write_bytes(inputs["archive"].read_bytes()[:300])
+    return path
+
+
+def npz_with_corrupt_member(source: Path, destination: Path) -> Path:
+    shutil.copy(source, destination)
+    return damage_member(destination, "observations.npy", "zlib")
+
+
+# ------------------------------------------------------------------------------------------------
+# checks
+
+
+def checksums(folder: Path | None) -> dict[str, str]:
+    """SHA-256 of every file under ``folder`` by relative path ({} for none or a missing folder)."""
+    if folder is None or not folder.exists():
+        return {}
+    return {
+        str(path.relative_to(folder)): hashlib.sha256(path.read_bytes()).hexdigest()
+        for path in sorted(folder.rglob("*"))
+        if path.is_file()
+    }
+
+
+def refused(argv: list[str], capsys: pytest.CaptureFixture[str], pattern: str, folder: Path | None = None) -> str:
+    """Run ``conbots argv``: exit 2, one stderr line matching ``pattern``, ``folder`` unchanged."""
+    before = checksums(folder)
+    listing = sorted(os.listdir(folder)) if folder is not None and folder.is_dir() else None
+    capsys.readouterr()
+    code = main([str(part) for part in argv])
+    line = one_error_line(capsys)
+    assert code == 2, line
+    assert re.search(pattern, line), line
+    assert checksums(folder) == before, "the folder's content changed"
+    if listing is not None:
+        assert sorted(os.listdir(folder)) == listing, "entries were added or removed"
+    return line
+
+
+# ------------------------------------------------------------------------------------------------
+# the table: (id, defect?, build(tmp, inputs) -> (argv, folder to keep), pattern)
+
+
+@dataclass(frozen=True)
+class Case:
+    id: str
+    defect: bool
+    build: Callable[[Path, dict[str, Path]], tuple[list[Any], Path | None]]
+    pattern: str
+
+
+def copy(inputs: dict[str, Path], key: str, tmp: Path) -> Path:
+    destination = tmp / key
+    shutil.copytree(inputs[key], destination)
+    return destination
+
+
+def csv_variant(inputs: dict[str, Path], tmp: Path, edit: Callable[[list[bytes]], list[bytes]]) -> Path:
+    lines = inputs["recording"].read_bytes().split(b"\n")
+    path = tmp / "variant.csv"
+    path.write_bytes(b"\n".join(edit(lines)))
+    return path
+
+
+def replace_cell(lines: list[bytes], column: str, value: bytes, line: int = 3) -> list[bytes]:
+    names = [name.strip(b'"').decode() for name in lines[0].split(b",")]
+    row = lines[line].split(b",")
+    row[names.index(column)] = value
+    return [*lines[:line], b",".join(row), *lines[line + 1 :]]
+
+
+def directory(path: Path) -> Path:
+    path.mkdir()
+    return path
+
+
+def config_file(tmp: Path, text: str) -> Path:
+    path = tmp / "config.toml"
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def evil_pickle(marker: Path) -> bytes:
+    class Evil:
+        def __reduce__(self) -> tuple[Any, ...]:
+            return (os.system, (f"touch {marker}",))
+
+    return pickle.dumps(Evil())
+
+
+class NdarrayCall:
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (np.ndarray, ((5_000_000, 6),))
+
+
+def bomb_archive(tmp: Path) -> Path:
+    state = demo_state()
+    state["observations"] = NdarrayCall()
+    return write_archive(tmp / "HH_teacher.zip", stand_in_pickle(state))
+
+
+CASES = [
+    # --- folders of another kind: refused before anything is written -------------------------
+    Case("record-import-on-learner-run", True, lambda t, i: (["record-import", i["recording"], "--out", copy(i, "run", t)], t / "run"),
+         r"manifest.json: not a record-import manifest \(field 'kind' is not 'conbots.record-import'\)"),
+    Case("record-import-archive-on-learner-run", True, lambda t, i: (["record-import", i["archive"], "--out", copy(i, "run", t)], t / "run"),
+         r"manifest.json: not a record-import manifest"),
+    Case("train-teacher-on-learner-run", True, lambda t, i: (["train-teacher", "--expert", i["import"] / "expert_HH.npz", "--out", copy(i, "run", t)], t / "run"),
+         r"manifest.json: not a teacher training manifest \(field 'format' is not 'conbots.train-teacher'\)"),
+    Case("train-teacher-recordings-on-learner-run", True, lambda t, i: (["train-teacher", "--recordings", i["recording"], "--out", copy(i, "run", t)], t / "run"),
+         r"not a teacher training manifest"),
+    Case("train-learner-on-import", False, lambda t, i: (["train-learner", "--out", copy(i, "import", t), "--units", "1"], t / "import"),
+         r"manifest.json: not a"),
+    Case("robustness-on-learner-run", False, lambda t, i: (["robustness", "--out", copy(i, "run", t)], t / "run"), r"manifest.json: not a"),
+    Case("evaluate-on-import", False, lambda t, i: (["evaluate", copy(i, "import", t)], t / "import"), r"import is a conbots record-import folder"),
+    Case("reproduce-on-learner-run", True, lambda t, i: (["reproduce", "--out", copy(i, "run", t)], t / "run"), r"run/manifest.json: not a conbots run manifest"),
+    # --- recordings -------------------------------------------------------------------------------
+    Case("csv-header-not-utf8", True, lambda t, i: (["record-import", csv_variant(i, t, lambda l: [l[0].replace(b"session", b"sess\xffion", 1), *l[1:]]), "--out", copy(i, "import", t)], t / "import"),
+         r"variant.csv: header line is not UTF-8 \(byte 0xff at position \d+\)"),
+    Case("csv-duplicated-column", True, lambda t, i: (["record-import", csv_variant(i, t, lambda l: [l[0] + b',"time"', *(x + b",0" for x in l[1:] if x)]), "--out", t / "o"], None),
+         r"variant.csv: column 'time' appears 2 times in the header"),
+    Case("csv-nan", True, lambda t, i: (["record-import", csv_variant(i, t, lambda l: replace_cell(l, "teacher_x", b"nan")), "--out", t / "o"], None),
+         r"column 'teacher_x': nan at row 3 \(session '[^']+', trial 1\), expected a finite number"),
+    Case("csv-cell-not-utf8", True, lambda t, i: (["record-import", csv_variant(i, t, lambda l: replace_cell(l, "teacher_subject", b'"ab\xffc"')), "--out", t / "o"], None),
+         r"column 'teacher_subject': text that is not UTF-8 at row 3"),
+    Case("recording-is-a-directory", True, lambda t, i: (["record-import", directory(t / "rec.csv"), "--out", t / "o"], None), r"rec.csv: is a directory, expected a .csv or .parquet file"),
+    Case("csv-empty-cell", False, lambda t, i: (["record-import", csv_variant(i, t, lambda l: replace_cell(l, "teacher_x", b"")), "--out", t / "o"], None),
+         r"column 'teacher_x': empty value at row 3"),
+    Case("csv-missing-column", False, lambda t, i: (["record-import", csv_variant(i, t, lambda l: [x.split(b",", 1)[1] for x in l if x]), "--out", t / "o"], None),
+         r"missing column 'session'"),
+    Case("recording-missing", False, lambda t, i: (["record-import", t / "nothing.csv", "--out", t / "o"], None), r"nothing.csv: not found"),
+    # --- archives and expert files ----------------------------------------------------------------
+    Case("archive-ndarray-call-bomb", True, lambda t, i: (["record-import", bomb_archive(t), "--out", copy(i, "import", t)], t / "import"),
+         r"pickle calls numpy.ndarray\(\(5000000, 6\)\) itself \(uninitialised memory\), refused"),
+    Case("archive-zlib-corrupt-data", True, lambda t, i: (["record-import", damaged_archive(i, t, "data", "zlib"), "--out", copy(i, "import", t)], t / "import"),
+         r"member 'data' is unreadable \(error: .*invalid block type"),
+    Case("archive-zlib-corrupt-parameters", True, lambda t, i: (["record-import", damaged_archive(i, t, "parameters", "zlib"), "--out", copy(i, "import", t)], t / "import"),
+         r"member 'parameters' is unreadable \(error: .*invalid block type"),
+    Case("archive-encrypted-parameters", True, lambda t, i: (["record-import", damaged_archive(i, t, "parameters", "encrypted"), "--out", t / "o"], None),
+         r"member 'parameters' is unreadable \(RuntimeError: .*encrypted"),
+    Case("archive-unknown-method-parameters", True, lambda t, i: (["record-import", damaged_archive(i, t, "parameters", "method"), "--out", t / "o"], None),
+         r"member 'parameters' is unreadable \(NotImplementedError: .*compression method"),
+    Case("teacher-card-zlib-corrupt-archive", True, lambda t, i: (["teacher-card", damaged_archive(i, t, "parameters", "zlib")], None),
+         r"teacher archive .*HH_teacher.zip: member 'parameters' is unreadable"),
+    Case("train-learner-teacher-zlib-corrupt", True, lambda t, i: (["train-learner", "--out", t / "run", "--teacher", damaged_archive(i, t, "parameters", "zlib")], None),
+         r"teacher archive .*: member 'parameters' is unreadable"),
+    Case("train-teacher-expert-npz-zlib-corrupt", True, lambda t, i: (["train-teacher", "--expert", npz_with_corrupt_member(i["import"] / "expert_HH.npz", t / "expert_HH.npz"), "--out", t / "teacher"], None),
+         r"expert dataset .*expert_HH.npz: not a readable .npz \(error: .*invalid block type"),
+    Case("archive-malicious-pickle", False, lambda t, i: (["record-import", write_archive(t / "HH_teacher.zip", evil_pickle(t / "pwned")), "--out", t / "o"], None),
+         r"pickle refers to (posix|os)\.system, refused"),
+    Case("archive-truncated", False, lambda t, i: (["record-import", truncated_archive(i, t), "--out", t / "o"], None),
+         r"HH_teacher.zip"),
+    # --- configs ----------------------------------------------------------------------------------
+    Case("config-learning-rate-inf", True, lambda t, i: (["train-learner", "--out", t / "run", "--config", config_file(t, "[a2c]\nlearning_rate = inf\n")], None),
+         r"config.toml: .*learning_rate: Input should be a finite number \(got inf\)"),
+    Case("config-learners-true", True, lambda t, i: (["train-learner", "--out", t / "run", "--config", config_file(t, "learners = true\n")], None),
+         r"config.toml: learners: expected a number, not true"),
+    Case("flag-noise-level-nan", True, lambda t, i: (["train-learner", "--out", copy(i, "run", t), "--noise-level", "nan"], t / "run"),
+         r"noise.level: Input should be a finite number \(got nan\)"),
+    Case("config-unknown-key", False, lambda t, i: (["train-learner", "--out", t / "run", "--config", config_file(t, "lerners = 3\n")], None), r"lerners"),
+    Case("config-not-toml", False, lambda t, i: (["train-learner", "--out", t / "run", "--config", config_file(t, "learners = = 3\n")], None), r"not valid TOML"),
+    Case("different-config-on-resume", False, lambda t, i: (["train-learner", "--out", copy(i, "run", t), "--seed", "4", "--learners", "1", "--units", "1", "--steps-per-unit", "20", "--conditions", "alone"], t / "run"),
+         r"created with a different config \(field seed: 0 vs 4\)"),
+]
+
+
+@pytest.mark.parametrize("case", CASES, ids=[f"{'defect' if c.defect else 'passes'}:{c.id}" for c in CASES])
+def test_bad_input_is_one_line_and_changes_nothing(case: Case, inputs: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+    argv, folder = case.build(tmp_path, inputs)
+    refused(argv, capsys, case.pattern, folder)
+    assert not (tmp_path / "pwned").exists()
+
+
+# ------------------------------------------------------------------------------------------------
+# one writer per folder
+
+
+HOLDER = "import sys, time\nfrom conbots_cli.runtime.run_folder import lock_folder\nwith lock_folder(sys.argv[1]):\n    print('held', flush=True)\n    time.sleep(60)\n"
+
+
+@contextlib.contextmanager
+def held_by_another_process(folder: Path) -> Iterator[int]:
+    process = subprocess.Popen([sys.executable, "-c", HOLDER, str(folder)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert process.stdout is not None and process.stdout.readline().strip() == "held"
+        yield process.pid
+    finally:
+        process.kill()
+        process.wait()
+
+
+@pytest.mark.parametrize("command", ["train-learner", "evaluate", "record-import"])
+def test_a_second_writer_is_refused_naming_the_holders_pid(command: str, inputs: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+    folder = copy(inputs, "import" if command == "record-import" else "run", tmp_path)
+    argv = {
+        "train-learner": ["train-learner", "--out", folder, "--seed", "4", "--learners", "1", "--units", "1", "--steps-per-unit", "20", "--conditions", "alone"],
+        "evaluate": ["evaluate", folder, "--task", "fc", "--episodes", "1"],
+        "record-import": ["record-import", inputs["recording"], "--out", folder],
+    }[command]
+    before = checksums(folder)
+    with held_by_another_process(folder) as pid:
+        refused(argv, capsys, rf"{re.escape(str(folder))}: in use by another conbots command \(PID {pid}\); wait for it to finish or stop it")
+    assert {k: v for k, v in checksums(folder).items() if k != ".lock"} == before
+
+
+# ------------------------------------------------------------------------------------------------
+# re-import: the whole folder or nothing; modes
+
+
+def test_reimport_replaces_the_import_as_a_whole_and_keeps_user_files(inputs: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+    folder = copy(inputs, "import", tmp_path)
+    (folder / "notes.txt").write_text("mine")
+    (folder / "expert_XX.npz").write_text("a stale file of an older import")
+    assert main(["record-import", str(inputs["recording"]), "--out", str(folder), "--steps", "100"]) == 0
+    manifest = json.loads((folder / "manifest.json").read_text())
+    assert manifest["resampling"]["steps"] == 100
+    assert all(hashlib.sha256((folder / e["file"]).read_bytes()).hexdigest() == e["sha256"] for e in manifest["datasets"].values())
+    assert (folder / "notes.txt").read_text() == "mine" and not (folder / "expert_XX.npz").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["import"], "no staging folder left beside it"
+
+
+def test_files_are_written_with_the_usual_mode(inputs: dict[str, Path], tmp_path: Path):
+    umask = os.umask(0o022)
+    os.umask(umask)
+    expected = 0o666 & ~umask
+    snapshot = next((inputs["run"] / "learners").rglob("*.safetensors"))
+    card = snapshot.with_suffix(".json")
+    assert (snapshot.stat().st_mode & 0o777, card.stat().st_mode & 0o777) == (expected, expected)
+    assert main(["record-import", str(inputs["archive"]), "--out", str(tmp_path / "a")]) == 0
+    assert (tmp_path / "a" / "teacher" / "teacher.safetensors").stat().st_mode & 0o777 == expected
+
+
+# ------------------------------------------------------------------------------------------------
+# full disk (a tmpfs mounted by the test; root only)
+
+
+@contextlib.contextmanager
+def small_disk(path: Path, size: str) -> Iterator[Path]:
+    if not ROOT or shutil.which("mount") is None:
+        pytest.skip("mounting a tmpfs needs root")
+    path.mkdir(parents=True, exist_ok=True)
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)], capture_output=True)
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({mounted.stderr.decode().strip()})")
+    try:
+        yield path
+    finally:
+        if subprocess.run(["umount", str(path)], capture_output=True).returncode != 0:
+            subprocess.run(["umount", "-l", str(path)], capture_output=True)
+
+
+def fill(disk: Path, leave: int) -> None:
+    """Fill ``disk`` up to ``leave`` free bytes."""
+    stats = os.statvfs(disk)
+    free = stats.f_bavail * stats.f_frsize
+    if free > leave:
+        (disk / "filler").write_bytes(b"\0" * (free - leave))
+
+
+def test_full_disk_reimport_leaves_the_old_import_whole(inputs: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+    with small_disk(tmp_path / "disk", "1m") as disk:
+        shutil.copytree(inputs["import"], disk / "import")
+        fill(disk, 16 * 1024)
+        line = refused(["record-import", inputs["recording"], "--out", disk / "import", "--steps", "100"], capsys,
+                       r"import/expert_\w\w.npz: could not write \(No space left on device\); the folder was left as it was", disk / "import")
+        assert ".new-" not in line
+        assert sorted(p.name for p in disk.iterdir()) == ["filler", "import"], "no staging folder left"
+
+
+def test_full_disk_while_writing_safetensors(inputs: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+    with small_disk(tmp_path / "disk", "64k") as disk:
+        fill(disk, 24 * 1024)
+        refused(["train-learner", "--out", disk / "run", "--learners", "1", "--units", "1", "--steps-per-unit", "20", "--conditions", "alone"],
+                capsys, r"unit-0\d.safetensors: could not write \(No space left on device\)")
+        assert not [p for p in disk.rglob("*.tmp")], "no temporary file left"
+        (disk / "filler").unlink()
+        fill(disk, 12 * 1024)
+        refused(["record-import", inputs["archive"], "--out", disk / "archive"], capsys, r"No space left on device")
+        assert not (disk / "archive").exists() or not any((disk / "archive").iterdir())
+
+
+# ------------------------------------------------------------------------------------------------
+# permissions (as nobody)
+
+
+@pytest.fixture
+def shared_dir() -> Iterator[Path]:
+    """A folder every user can read, holding a sub-folder ``locked`` only root can write."""
+    if not ROOT:
+        pytest.skip("switching to an unprivileged user needs root")
+    base = Path(tempfile.mkdtemp(prefix="conbots-perm-", dir="/tmp"))
+    try:
+        os.chmod(base, 0o755)
+        (base / "locked").mkdir(mode=0o755)
+        yield base
+    finally:
+        shutil.rmtree(base, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def as_nobody() -> Iterator[None]:
+    os.setegid(NOBODY)
+    os.seteuid(NOBODY)
+    try:
+        yield
+    finally:
+        os.seteuid(0)
+        os.setegid(0)
+
+
+def test_out_where_the_user_cannot_write(inputs: dict[str, Path], shared_dir: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch):
+    recording = shutil.copy(inputs["recording"], shared_dir / "rec.csv")
+    run = shutil.copytree(inputs["run"], shared_dir / "run")
+    for path in [run, *run.rglob("*")]:
+        os.chmod(path, 0o755 if path.is_dir() else 0o644)
+    locked = shared_dir / "locked"
+    monkeypatch.setenv("MPLCONFIGDIR", str(shared_dir))
+    cases = [
+        (["record-import", recording, "--out", locked / "import"], r"locked/import: could not create \(Permission denied\)"),
+        (["train-learner", "--out", locked / "run", "--units", "1"], r"locked/run: could not create \(Permission denied\)"),
+        (["tasks", "show", "fc", "--out", locked / "fc.png"], r"locked/fc.png: could not write \(Permission denied\)"),
+        (["evaluate", run, "--task", "fc", "--episodes", "1"], r"run: cannot write a lock file there \(Permission denied\)"),
+    ]
+    for argv, pattern in cases:
+        with as_nobody():
+            refused(argv, capsys, pattern, run)
+    assert not any(locked.iterdir())
+
+
+def test_a_real_unprivileged_process_gets_one_line(inputs: dict[str, Path], shared_dir: Path):
+    if shutil.which("setpriv") is None:
+        pytest.skip("setpriv is not installed")
+    recording = shutil.copy(inputs["recording"], shared_dir / "rec.csv")
+    home = shared_dir / "home"  # numba caches compiled code in the source tree or under $HOME: one must be writable
+    home.mkdir()
+    os.chown(home, NOBODY, NOBODY)
+    command = ["setpriv", f"--reuid={NOBODY}", f"--regid={NOBODY}", "--clear-groups", sys.executable, "-m", "conbots_cli.cli",
+               "record-import", str(recording), "--out", str(shared_dir / "locked" / "import")]
+    done = subprocess.run(command, capture_output=True, text=True, env={**os.environ, "HOME": str(home)}, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert [line for line in done.stderr.splitlines() if line.strip()] == [f"error: --out {shared_dir}/locked/import: could not create (Permission denied)"]
+
+
+# ------------------------------------------------------------------------------------------------
+# plugins: a broken third-party plugin is reported and skipped; a broken score is one line
+
+
+class ToyTasks:
+    """A third-party task plugin whose declaration or score can be broken."""
+
+    def __init__(self, info: Any, score: Any = None) -> None:
+        self.info, self.score = info, score
+
+    @plugins.hookimpl
+    def conbots_tasks(self) -> list[Any]:
+        return [self.info]
+
+    @plugins.hookimpl
+    def conbots_task_episodes(self, task: str, purpose: str, count: int, seed: int, options: Any) -> Any:
+        if task != getattr(self.info, "name", None):
+            return None
+        line = np.linspace(20.0, 40.0, 250)
+        return [np.column_stack([line, line]) for _ in range(count)]
+
+    @plugins.hookimpl
+    def conbots_task_score(self, task: str, path: Any, target: Any) -> Any:
+        return self.score if task == getattr(self.info, "name", None) else None
+
+
+@pytest.fixture
+def third_party(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> Iterator[Callable[[ToyTasks], list[str]]]:
+    """Install a toy plugin in the process's registry (as if from an entry point); returns the
+    warnings the registry printed."""
+    original = plugins.load_entry_points
+
+    def install(plugin: ToyTasks) -> list[str]:
+        def load(manager: Any, problems: list[str]) -> None:
+            original(manager, problems)
+            manager.register(plugin, name="conbots-toy")
+
+        monkeypatch.setattr(plugins, "load_entry_points", load)
+        capsys.readouterr()
+        get_registry(refresh=True)
+        return [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+
+    yield install
+    monkeypatch.undo()
+    get_registry(refresh=True)
+
+
+def test_a_plugin_with_a_non_integer_evaluation_size_is_skipped_and_fc_works(third_party: Any, capsys: pytest.CaptureFixture[str]):
+    warnings = third_party(ToyTasks(TaskInfo("toy", "x", "many", 0.5, 1)))  # type: ignore[arg-type]
+    assert warnings == ["warning: plugin 'conbots-toy': task 'toy': evaluation_size 'many': expected a whole number, got str; its tasks are skipped"]
+    assert main(["tasks"]) == 0
+    output = capsys.readouterr().out
+    assert "fc" in output and "wesl" in output and "toy" not in output
+    assert main(["tasks", "show", "toy", "--out", "/nonexistent/x.png"]) == 2
+    assert "unknown task 'toy'" in one_error_line(capsys)
+
+
+@pytest.mark.parametrize(("score", "pattern"), [
+    (Score("high", 1.0, {}), r"plugin 'conbots-toy' \(task 'toy'\): similarity 'high': expected a number, got str"),  # type: ignore[arg-type]
+    (Score(0.5, 1.0, ["a"]), r"plugin 'conbots-toy' \(task 'toy'\): Score details must be a mapping .*, got list"),  # type: ignore[arg-type]
+])
+def test_a_plugin_score_outside_the_contract_is_one_line(score: Any, pattern: str, third_party: Any, inputs: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]):
+    assert third_party(ToyTasks(TaskInfo("toy", "x", 1, 0.5, 1), score)) == []
+    refused(["evaluate", copy(inputs, "run", tmp_path), "--task", "toy", "--episodes", "1"], capsys, pattern)
+
+
+# ------------------------------------------------------------------------------------------------
+# workers die with their parent (slow: a real train-learner)
+
+
+def children_of(pid: int) -> list[int]:
+    found = []
+    for status in Path("/proc").glob("[0-9]*/status"):
+        try:
+            if f"PPid:\t{pid}\n" in status.read_text():
+                found.append(int(status.parent.name))
+        except OSError:
+            continue
+    return found
+
+
+def alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except (OSError, IndexError):
+        return False
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc is Linux's")
+def test_kill_9_of_train_learner_leaves_no_worker_and_the_run_resumes(tmp_path: Path):
+    out = tmp_path / "run"
+    argv = [sys.executable, "-m", "conbots_cli.cli", "train-learner", "--out", str(out), "--workers", "2", "--learners", "2",
+            "--units", "3", "--steps-per-unit", "4000", "--conditions", "alone"]
+    parent = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        workers: list[int] = []
+        while time.monotonic() < deadline and not any(out.rglob("unit-00.safetensors")):
+            time.sleep(0.2)
+        workers = [pid for pid in children_of(parent.pid) if "spawn_main" in Path(f"/proc/{pid}/cmdline").read_text().replace("\0", " ")]
+        assert len(workers) >= 2, "the workers did not start"
+    finally:
+        parent.send_signal(signal.SIGKILL)
+        parent.wait()
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and any(alive(pid) for pid in workers):
+        time.sleep(0.05)
+    listed = subprocess.run(["ps", "-o", "pid=,stat=", "-p", ",".join(map(str, workers))], capture_output=True, text=True).stdout
+    assert all(line.split()[1].startswith("Z") for line in listed.splitlines() if line.strip()), f"workers left: {listed}"
+    files = checksums(out)
+    time.sleep(1.0)
+    assert checksums(out) == files, "nothing is written after the kill"
+    resumed = subprocess.run(argv, capture_output=True, text=True, timeout=600)  # the lock died with the parent
+    assert resumed.returncode == 0, resumed.stderr
