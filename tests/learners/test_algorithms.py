@@ -44,7 +44,9 @@ TINY = dict(learners=1, units=3, steps_per_unit=40, conditions=("alone",))
 
 
 def config_of(name: str, **fields) -> LearnerRunConfig:
-    return LearnerRunConfig.model_validate({**TINY, "algo": name, name: TABLES[name], **fields})
+    """A tiny run of ``name`` trained by SB3 (the batched engine of SAC is tested in
+    tests/learners/population/)."""
+    return LearnerRunConfig.model_validate({**TINY, "engine": "sb3", "algo": name, name: TABLES[name], **fields})
 
 
 def weights_of(run: Path) -> dict[str, str]:
