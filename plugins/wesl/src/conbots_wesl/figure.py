@@ -10,7 +10,7 @@ for the figure (the core loads plugins at CLI start-up).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -20,6 +20,9 @@ from numpy.typing import ArrayLike, NDArray
 from conbots_cli.board.config import CONDITIONS
 from conbots_cli.reporting.figures import CONDITION_COLORS, CONDITION_LABELS, TARGET_COLOR, box_panel, legend_handles
 from conbots_cli.tasks import TaskFigureInput
+
+TEACHER_COLOR = "#e6550d"
+"""The teacher's path (the report's colour of the teacher's reference line)."""
 
 DEFAULT_LETTER_COUNT = 6
 """Letters shown when the user names none: spread evenly over the evaluation set."""
@@ -39,6 +42,8 @@ class LetterDrawing:
     similarity: Mapping[str, float]
     distance: Mapping[str, float]
     who: Mapping[str, str]
+    teacher: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)
+    """The teacher's path in each condition's episode, when the evaluation stored it."""
 
 
 def letter_drawings(figure_input: TaskFigureInput, names: Sequence[str]) -> list[LetterDrawing]:
@@ -58,11 +63,14 @@ def letter_drawings(figure_input: TaskFigureInput, names: Sequence[str]) -> list
         paths = {c: figure_input.paths[c][e] for c in CONDITIONS if c in figure_input.paths}
         if len(paths) < len(CONDITIONS) or any(p is None for p in paths.values()):
             continue
+        teacher = {c: figure_input.teacher_paths[c][e] for c in CONDITIONS
+                   if c in figure_input.teacher_paths and figure_input.teacher_paths[c][e] is not None}
         drawings.append(LetterDrawing(
             names[e], figure_input.targets[e], paths,
             {c: figure_input.similarity[c][e] for c in CONDITIONS},
             {c: figure_input.distance[c][e] for c in CONDITIONS},
             {c: figure_input.learners[c] for c in CONDITIONS},
+            teacher,
         ))
     return drawings
 
@@ -76,19 +84,57 @@ def task_figure(figure_input: TaskFigureInput, names: Sequence[str]) -> Figure |
     fig = wesl_figure(figure_input.curve, drawings, modality=figure_input.modality, unit=int(figure_input.unit),
                       units=figure_input.units)
     who = figure_input.learners
-    fig.set_label(f"WESL (the paper's Figure 3): (A) learning curve; (B) letters drawn after game unit "
-                  f"{figure_input.unit} by {who['connected']} (connected) and {who['alone']} (not connected), the "
-                  "learners with the median last-unit score of their condition, beside the target "
-                  "letters; s = similarity, d_F = Fréchet distance (board units).")
+    teacher = ("the teacher's own path is drawn in orange" if any(d.teacher for d in drawings) else
+               "the teacher's path is not drawn: this evaluation did not store it (evaluate again to store it)")
+    fig.set_label(f"WESL (the paper's Figure 3): (A) learning curve (boxes: quartiles across learners, dots: "
+                  f"learners); (B) letters drawn after game unit {figure_input.unit} by {who['connected']} "
+                  f"(connected) and {who['alone']} (not connected), the learners with the median last-unit score "
+                  "of their condition, beside the target letters, all on the same axes (board units); "
+                  f"{teacher}; s = similarity, d_F = Fréchet distance (board units). {straight_strokes(drawings)}")
     return fig
 
 
-def _letter_cell(ax: plt.Axes, drawing: LetterDrawing, condition: str | None) -> None:
+def straight_strokes(drawings: Sequence[LetterDrawing]) -> str:
+    """A sentence for the caption when a condition's paths barely depend on the letter (the same
+    stroke for every letter: its policy ignores the target), else ``""``."""
+    notes = []
+    for condition in CONDITIONS:
+        ends = [np.asarray(d.paths[condition], dtype=np.float64)[-1] for d in drawings if condition in d.paths]
+        starts = [np.asarray(d.paths[condition], dtype=np.float64)[0] for d in drawings if condition in d.paths]
+        if len(ends) < 2:
+            continue
+        moves = np.asarray(ends) - np.asarray(starts)
+        spread = float(np.linalg.norm(moves - moves.mean(axis=0), axis=1).max())
+        if spread < 3.0 and float(np.linalg.norm(moves.mean(axis=0))) > 10.0:
+            dx, dy = moves.mean(axis=0)
+            notes.append(f"The {CONDITION_LABELS[condition]} learner draws the same stroke for every letter "
+                         f"(it moves by about ({dx:+.0f}, {dy:+.0f}) board units whatever the letter, within "
+                         f"{spread:.1f}): its policy has learned a drift, not to follow the target.")
+    return " ".join(notes)
+
+
+def shared_limits(drawings: Sequence[LetterDrawing]) -> tuple[tuple[float, float], tuple[float, float]]:
+    """One square (x, y) range holding every target, path and teacher path of ``drawings``, so
+    that all letter cells share their axes and shapes and sizes compare."""
+    points = [np.asarray(d.target, dtype=np.float64) for d in drawings]
+    points += [np.asarray(p, dtype=np.float64) for d in drawings for p in (*d.paths.values(), *d.teacher.values())]
+    every = np.vstack([p for p in points if p.size])
+    low, high = every.min(axis=0), every.max(axis=0)
+    centre, half = (low + high) / 2, max(float((high - low).max()) / 2, 2.0) * 1.08
+    return (centre[0] - half, centre[0] + half), (centre[1] - half, centre[1] + half)
+
+
+def _letter_cell(ax: plt.Axes, drawing: LetterDrawing, condition: str | None,
+                 limits: tuple[tuple[float, float], tuple[float, float]] | None = None) -> None:
     target = np.asarray(drawing.target, dtype=np.float64)
     ax.plot(target[:, 0], target[:, 1], color=TARGET_COLOR, linestyle="--" if condition else "-",
             linewidth=1.0 if condition else 1.8, alpha=0.8 if condition else 1.0)
     ax.plot(target[0, 0], target[0, 1], marker="o", markersize=3, color=TARGET_COLOR)
     points = [target]
+    if condition is not None and condition in drawing.teacher:
+        teacher = np.asarray(drawing.teacher[condition], dtype=np.float64)
+        ax.plot(teacher[:, 0], teacher[:, 1], color=TEACHER_COLOR, linewidth=1.0, alpha=0.8)
+        points.append(teacher)
     if condition is not None:
         path = np.asarray(drawing.paths[condition], dtype=np.float64)
         ax.plot(path[:, 0], path[:, 1], color=CONDITION_COLORS[condition], linewidth=1.6)
@@ -96,23 +142,30 @@ def _letter_cell(ax: plt.Axes, drawing: LetterDrawing, condition: str | None) ->
         ax.text(0.97, 0.97, f"s={drawing.similarity[condition]:.2f}\nd_F={drawing.distance[condition]:.1f}",
                 transform=ax.transAxes, ha="right", va="top", fontsize=7,
                 bbox={"boxstyle": "round,pad=0.2", "facecolor": "white", "alpha": 0.8, "edgecolor": "none"})
-    every = np.vstack(points)
-    low, high = every.min(axis=0), every.max(axis=0)
-    centre, half = (low + high) / 2, max(float((high - low).max()) / 2, 2.0) * 1.12
-    ax.set_xlim(centre[0] - half, centre[0] + half)
-    ax.set_ylim(centre[1] - half, centre[1] + half)
+    if limits is None:
+        every = np.vstack(points)
+        low, high = every.min(axis=0), every.max(axis=0)
+        centre, half = (low + high) / 2, max(float((high - low).max()) / 2, 2.0) * 1.12
+        limits = ((centre[0] - half, centre[0] + half), (centre[1] - half, centre[1] + half))
+    ax.set_xlim(*limits[0])
+    ax.set_ylim(*limits[1])
     ax.set_aspect("equal")
-    ax.tick_params(labelsize=6)
+    ax.tick_params(labelsize=8)
 
 
 def _letters_grid(fig: Figure, grid, drawings: Sequence[LetterDrawing]) -> None:
     """Rows: target, connected learner, not connected learner; one column per letter."""
     rows: list[str | None] = [None, *[c for c in CONDITIONS if all(c in d.paths for d in drawings)]]
-    sub = grid.subgridspec(len(rows), len(drawings), wspace=0.25, hspace=0.3)
+    sub = grid.subgridspec(len(rows), len(drawings), wspace=0.12, hspace=0.3)
+    limits = shared_limits(drawings)
     for j, drawing in enumerate(drawings):
         for i, condition in enumerate(rows):
             ax = fig.add_subplot(sub[i, j])
-            _letter_cell(ax, drawing, condition)
+            _letter_cell(ax, drawing, condition, limits)
+            if j:
+                ax.tick_params(labelleft=False)
+            if i < len(rows) - 1:
+                ax.tick_params(labelbottom=False)
             if i == 0:
                 ax.set_title(f"'{drawing.name}'", fontsize=9)
             if j == 0:
@@ -123,6 +176,8 @@ def _letters_grid(fig: Figure, grid, drawings: Sequence[LetterDrawing]) -> None:
     handles = [plt.Line2D([], [], color=TARGET_COLOR, linestyle="--", label="target letter")]
     handles += [plt.Line2D([], [], color=CONDITION_COLORS[c], linewidth=1.6, label=CONDITION_LABELS[c])
                 for c in rows if c is not None]
+    if any(d.teacher for d in drawings):
+        handles.append(plt.Line2D([], [], color=TEACHER_COLOR, linewidth=1.0, label="teacher's path"))
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
 
 

@@ -253,7 +253,7 @@ def report(p: Pipeline, scores_sha: str) -> Any:
     result = build_report(p.out / "run", p.out / "report", **rc.report_kwargs(p.config.learners.paired_seeds),
                           retention=p.config.evaluation.retention,
                           teacher_card=card if card.is_file() else None,
-                          title=f"conbots reproduce: {p.config.name} ({p.out.name})",
+                          title=f"conbots reproduce: {p.config.name}" + (f" ({p.out.name})" if p.out.name != p.config.name else ""),
                           notes=p.result.notes,
                           progress=lambda text: p.ui.advance(0, text))
     outputs = {name: p.file_entry(path) for name, path in
