@@ -4,12 +4,12 @@
 Usage::
 
     .venv/bin/python benchmarks/population_sac.py [--learners 20] [--steps 1500] [--sb3-learners 2]
-        [--config sac --config sac-fast --config sac-64]   # default: all three
+        [--config sac --config sac-fast --config sac-64 --config sac-greedy]   # default: all four
     .venv/bin/python benchmarks/population_sac.py --vmap   # only the baddbmm vs vmap comparison
 
 For each configuration — ``sac`` (SB3's defaults: 256-256, batch 256, one gradient step per
-step), ``sac-fast`` (the named entry's defaults) and ``sac-64`` (SB3's defaults with 64-64
-networks and batches of 64) — trains a game unit of ``--steps`` steps (LH, FC, normal noise 16,
+step), ``sac-fast`` and ``sac-greedy`` (the named entries' defaults; ``sac-greedy`` is the
+recommended learner) and ``sac-64`` (SB3's defaults with 64-64 networks and batches of 64) — trains a game unit of ``--steps`` steps (LH, FC, normal noise 16,
 oracle teacher unless ``--teacher``, one torch thread, seeds as ``conbots train-learner --seed 0``
 derives them, half connected and half alone) twice, after an untimed first unit of
 ``learning_starts`` steps (the random warm-up, no gradient step), so the timed unit is SAC's steady
@@ -39,7 +39,7 @@ from conbots_cli.board.population import PopulationBoard
 from conbots_cli.learners.chains import make_env
 from conbots_cli.learners.config import LearnerRunConfig
 from conbots_cli.learners.population.sac import BatchedSAC
-from conbots_cli.learners.recommended import SAC_FAST
+from conbots_cli.learners.recommended import SAC_FAST, SAC_GREEDY
 from conbots_cli.learners.sac import SAC_ALGORITHM, SACConfig
 from conbots_cli.learners.seeds import derive_seed
 from conbots_cli.tasks.environments import task_episodes
@@ -49,8 +49,11 @@ CONFIGS: dict[str, SACConfig] = {
     "sac": SACConfig(),
     SAC_FAST.name: SAC_FAST.hyperparameters(),  # type: ignore[dict-item]
     "sac-64": SACConfig(net_arch=[64, 64], batch_size=64),
+    SAC_GREEDY.name: SAC_GREEDY.hyperparameters(),  # type: ignore[dict-item]
 }
-RECOMMENDED = SAC_FAST.name
+RECOMMENDED = SAC_GREEDY.name
+"""The recommended learner (``learners/recommended.py``, the quick preset's): its speedup is
+:func:`bench_sac`'s result."""
 
 
 def chains(learners: int) -> list[tuple[int, str]]:
