@@ -77,6 +77,9 @@ def test_hyperparameter_defaults_are_sb3s():
         for name, value in model().model_dump().items():
             if name == "net_arch":
                 continue  # None: the policy's own default, checked below
+            if name == "reward_transform":
+                assert value == "none"  # conbots' own option: the paper's reward by default
+                continue
             if name == "action_noise_sigma":
                 assert value is None and defaults["action_noise"] is None
                 continue
@@ -92,7 +95,7 @@ def test_hyperparameter_defaults_are_sb3s():
 
 
 def test_registry_lists_every_builtin_algorithm():
-    assert list(BUILTIN_ALGORITHMS) == ["a2c", "ppo", "sac", "td3", "sac-fast", "heuristic", "motionless"]
+    assert list(BUILTIN_ALGORITHMS) == ["a2c", "ppo", "sac", "td3", "sac-fast", "sac-greedy", "heuristic", "motionless"]
     with pytest.raises(ConbotsError, match=r"\[sac\] batch_size"):
         build_config(LearnerRunConfig, None, algo="sac", **{"sac.batch_size": 0})
     with pytest.raises(ConbotsError, match=r"\[td3\] bogus: Extra inputs"):
