@@ -45,7 +45,7 @@ from scipy import stats
 STEPS_PER_UNIT = 1500
 SMALL = {"policy_kwargs": {"net_arch": [64, 64]}}
 SMALL_FAST = {**SMALL, "batch_size": 64, "learning_starts": 500, "train_freq": 4, "gradient_steps": 1}
-CANDIDATES: dict[str, tuple[str, dict[str, Any]]] = {
+CANDIDATES: dict[str, tuple[Any, ...]] = {
     "a2c": ("A2C", {}),
     "a2c-tuned": ("A2C", {"normalize_advantage": True, "use_rms_prop": False, "learning_rate": 3e-4, "n_steps": 32}),
     "ppo": ("PPO", {}),
@@ -60,11 +60,40 @@ CANDIDATES: dict[str, tuple[str, dict[str, Any]]] = {
     "sac-small-f4-g0.5": ("SAC", {**SMALL_FAST, "gamma": 0.5}),
     "sac-small-f4-g0": ("SAC", {**SMALL_FAST, "gamma": 0.0}),
     "sac-small-f4-b256-g0.9": ("SAC", {**SMALL_FAST, "batch_size": 256, "gamma": 0.9}),
+    # learner-side reward transforms (conbots_cli.learners.reward_transforms; third element)
+    "sac-small-f4-g0-clip1": ("SAC", {**SMALL_FAST, "gamma": 0.0}, "clip1"),
+    "sac-small-f4-g0.9-clip1": ("SAC", {**SMALL_FAST, "gamma": 0.9}, "clip1"),
+    "a2c-g0-clip1": ("A2C", {"gamma": 0.0}, "clip1"),
+    "sac-small-f4-g0-inverse": ("SAC", {**SMALL_FAST, "gamma": 0.0}, "inverse"),
+    "a2c-g0-inverse": ("A2C", {"gamma": 0.0}, "inverse"),
+    "sac-small-f4-g0-negdist": ("SAC", {**SMALL_FAST, "gamma": 0.0}, "negative-distance"),
+    "sac-f4-g0-negdist": ("SAC", {"train_freq": 4, "gamma": 0.0}, "negative-distance"),
+    "sac-small-f4-g0-a0.01": ("SAC", {**SMALL_FAST, "gamma": 0.0, "ent_coef": "auto_0.01"}),
+    "sac-small-f4-g0-negdist-e0.001": ("SAC", {**SMALL_FAST, "gamma": 0.0, "ent_coef": 0.001}, "negative-distance"),
+    "sac-greedy": ("SAC", {**SMALL_FAST, "gamma": 0.0, "ent_coef": "auto_0.01"}, "negative-distance"),
     "td3": ("TD3", {}),
     "td3-small-f4": ("TD3", SMALL_FAST),
     "td3-small-f4-g0": ("TD3", {**SMALL_FAST, "gamma": 0.0}),
 }
-"""Candidate name → (SB3 class, keyword arguments over SB3's defaults)."""
+"""Candidate name → (SB3 class, keyword arguments over SB3's defaults[, reward transform]): the
+transform is what the learner learns from (the environment's reward stays the paper's):
+``negative-distance`` −1/(60 r) (conbots' ``reward_transform``), ``inverse`` −1/r (the same
+unscaled), ``clip1`` min(r, 1). ``sac-greedy`` is the registry entry of that name."""
+
+
+def learned_reward(env: Any, transform: str | None) -> Any:
+    """``env`` wrapped so the learner learns from ``transform`` of the paper's reward."""
+    import gymnasium as gym
+
+    from conbots_cli.learners.reward_transforms import wrap_env
+
+    if transform is None:
+        return env
+    if transform == "inverse":
+        return gym.wrappers.TransformReward(env, lambda r: -1.0 / max(float(r), 1e-12))
+    if transform == "clip1":
+        return gym.wrappers.TransformReward(env, lambda r: min(float(r), 1.0))
+    return wrap_env(env, transform)
 
 
 class SB3Policy:
@@ -127,7 +156,8 @@ def train_learner(job: tuple[str, str, str, int, int]) -> dict[str, Any]:
     parts = board(teacher_spec)
     connected = condition == "connected"
     env = learner_env(task="fc", modality="LH", connected=connected, noise="normal", teacher=parts["teacher"])
-    cls_name, kwargs = CANDIDATES[candidate]
+    cls_name, kwargs, *transform = CANDIDATES[candidate]
+    env = learned_reward(env, transform[0] if transform else None)
     torch.manual_seed(learner)
     model = getattr(stable_baselines3, cls_name)("MlpPolicy", env, seed=learner, device="cpu", verbose=0, **kwargs)
     retention, guided, cpu = [], [], 0.0
