@@ -205,20 +205,22 @@ def read_archive_member(path: str | Path, member: str) -> bytes:
     if not path.is_file():
         raise ConbotsError(f"archive {path}: not found")
     try:
-        with zipfile.ZipFile(path) as archive:
-            try:
-                info = archive.getinfo(member)
-            except KeyError:
-                raise ConbotsError(f"archive {path}: no {member!r} member, expected a stable-baselines model zip") from None
-            if info.file_size > MAX_MEMBER_BYTES:
-                raise ConbotsError(
-                    f"archive {path}: member {member!r} is {info.file_size} bytes, more than the limit {MAX_MEMBER_BYTES}"
-                )
-            return archive.read(info)
-    except ConbotsError:
-        raise
+        archive = zipfile.ZipFile(path)
     except ZIP_READ_ERRORS as exc:
-        raise ConbotsError(f"archive {path}: member {member!r} is unreadable ({type(exc).__name__}: {exc})") from None
+        raise ConbotsError(f"archive {path}: not a readable zip ({exc})") from None
+    with archive:
+        try:
+            info = archive.getinfo(member)
+        except KeyError:
+            raise ConbotsError(f"archive {path}: no {member!r} member, expected a stable-baselines model zip") from None
+        if info.file_size > MAX_MEMBER_BYTES:
+            raise ConbotsError(
+                f"archive {path}: member {member!r} is {info.file_size} bytes, more than the limit {MAX_MEMBER_BYTES}"
+            )
+        try:
+            return archive.read(info)
+        except ZIP_READ_ERRORS as exc:  # a corrupt deflate stream or CRC, an encrypted member, an unknown method
+            raise ConbotsError(f"archive {path}: member {member!r} is unreadable ({type(exc).__name__}: {exc})") from None
 
 
 def read_archive_data(path: str | Path) -> dict[str, Any]:
