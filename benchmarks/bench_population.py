@@ -2,7 +2,8 @@
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_population.py [--learners 20] [--steps 1500] [--teacher oracle|PATH] [--no-sac]
+    .venv/bin/python benchmarks/bench_population.py [--learners 20] [--steps 1500] [--teacher oracle|PATH]
+        [--no-sac | --sac-config NAME ...]   # SAC half: default the recommended configuration only
 
 Trains the same ``--learners`` learners (half connected, half alone; LH, FC, normal noise 16, one
 torch thread, seeds as ``conbots train-learner --seed 0`` derives them) for one game unit of
@@ -11,7 +12,8 @@ batched A2C engine (:mod:`conbots_cli.learners.population.a2c`) with all learner
 population on one :class:`~conbots_cli.board.population.PopulationBoard`. Prints the CPU and wall
 time per learner-step of each, the largest difference between the two engines' weights after the
 unit, and the machine's load. The SAC half calls the batched SAC's own benchmark function
-(``benchmarks/population_sac.py``, :func:`bench_sac`) when it exists. The last line is
+(``benchmarks/population_sac.py``, ``bench_sac``) for the recommended configuration (``--sac-config``
+adds others, e.g. ``sac`` for SB3's defaults: its batched unit costs minutes of CPU). The last line is
 ``speedup A2C: <x>x, <algo>: <y>x`` (CPU time; wall time is printed above it).
 """
 
@@ -70,7 +72,7 @@ def bench_batched(config: LearnerRunConfig, teacher: Any, members: list[tuple[in
     return time.process_time() - started_cpu, time.perf_counter() - started, population
 
 
-def sac_half(learners: int, steps: int, teacher: str) -> tuple[str, float] | None:
+def sac_half(learners: int, steps: int, teacher: str, configs: list[str] | None) -> tuple[str, float] | None:
     """The batched SAC's benchmark (``population_sac.bench_sac``), when it is there: its printed
     lines and ``(algorithm name, speedup)``."""
     if not SAC_BENCH.is_file():
@@ -79,7 +81,7 @@ def sac_half(learners: int, steps: int, teacher: str) -> tuple[str, float] | Non
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    return module.bench_sac(learners=learners, steps=steps, teacher=teacher)
+    return module.bench_sac(learners=learners, steps=steps, teacher=teacher, configs=configs or [module.RECOMMENDED])
 
 
 def main() -> None:
@@ -88,6 +90,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=1500)
     parser.add_argument("--teacher", default="oracle")
     parser.add_argument("--no-sac", action="store_true", help="skip the SAC half")
+    parser.add_argument("--sac-config", action="append", help="SAC configurations of population_sac.py (default: the recommended one)")
     args = parser.parse_args()
     torch.set_num_threads(1)
     config = LearnerRunConfig(steps_per_unit=args.steps)
@@ -108,7 +111,7 @@ def main() -> None:
     print(f"  batched        : {batched_cpu / learner_steps * 1e6:8.1f} us CPU, {batched_wall / learner_steps * 1e6:8.1f} us wall per learner-step")
     print(f"  wall speedup {sb3_wall / batched_wall:.1f}x; largest weight difference after the unit {largest:.2e}")
     speedup = sb3_cpu / batched_cpu
-    sac = None if args.no_sac else sac_half(args.learners, args.steps, args.teacher)
+    sac = None if args.no_sac else sac_half(args.learners, args.steps, args.teacher, args.sac_config)
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     if sac is None:
         print("(the SAC half: no benchmarks/population_sac.py yet)" if not args.no_sac else "(SAC half skipped)", file=sys.stderr)
