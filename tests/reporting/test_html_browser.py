@@ -40,15 +40,22 @@ def test_report_in_chromium_at_two_widths(tmp_path: Path):
                     headings: [...document.querySelectorAll('h2')].map(h => h.textContent),
                     captions: [...document.querySelectorAll('.table-caption')].map(
                         c => c.getBoundingClientRect().right <= document.documentElement.clientWidth + 1),
+                    pres: [...document.querySelectorAll('pre')].map(p => p.scrollWidth <= p.clientWidth + 1),
+                    titles: document.querySelectorAll('h1').length,
+                    filled: [...document.images].map(i => i.getBoundingClientRect().width + 2 >= Math.min(
+                        document.body.clientWidth - 32, i.naturalWidth * 1.4)),
                 })""")
                 assert info["scroll"] <= info["client"], f"page scrolls sideways at {width} px"
                 assert info["images"] and all(info["images"])
                 assert info["widest"] <= width
                 assert info["captions"] and all(info["captions"]), f"a table caption runs past the page at {width} px"
+                assert all(info["pres"]), f"a raw-text block scrolls sideways at {width} px"  # wrapped instead
+                assert info["titles"] == 1
+                assert all(info["filled"]), f"a figure fills less than its frame at {width} px"
                 headings = info["headings"]
                 assert headings.index("Retention test (learner alone)") < headings.index(
                     "Performance under guidance (as trained)")
-                page.screenshot(path=str(tmp_path / f"report-{width}.png"))
+                page.screenshot(path=str(tmp_path / f"report-{width}.png"), full_page=True)
                 assert (tmp_path / f"report-{width}.png").stat().st_size > 10_000
                 page.close()
         finally:

@@ -258,6 +258,8 @@ def test_robustness_section_from_a_sweep_table(run_dir: Path, tmp_path: Path):
         (kind, level, unit) for kind, level in (("normal", 4.0), ("uniform", 8.0)) for unit in (0, 1, 2, 3)}
     assert all(r["n_connected"] == LEARNERS and r["n_alone"] == LEARNERS for r in fc)
     assert data["improvement"]["fc"]["n"] == len(fc)
+    # the heat map is embedded (one panel per noise type, significance marks; reporting/robustness_figure)
+    assert "![Robustness heat map" in text and (tmp_path / "rob" / "figures" / "robustness.png").is_file()
 
 
 def test_robustness_section_values(tmp_path: Path):

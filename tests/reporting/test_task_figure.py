@@ -38,8 +38,10 @@ def test_the_wesl_plugin_draws_its_figure_into_the_report(hand_run_with_paths: P
     assert (tmp_path / "out" / "figures" / "wesl.png").is_file()
     assert not (tmp_path / "out" / "figures" / "fc.png").exists()  # the fc plugin draws none
     text = built.markdown.read_text(encoding="utf-8")
-    assert "![WESL (the paper's Figure 3): (A) learning curve; (B) letters drawn after game unit 3 by learner 1" in text
-    assert json.loads(built.json.read_text())["figures"][-1] == "figures/wesl.png"
+    assert ("![WESL (the paper's Figure 3): (A) learning curve (boxes: quartiles across learners, dots: learners); "
+            "(B) letters drawn after game unit 3 by learner 1") in text
+    assert "the teacher's path is not drawn: this evaluation did not store it" in text  # no teacher_paths here
+    assert "figures/wesl.png" in json.loads(built.json.read_text())["figures"]
 
 
 def test_no_stored_paths_is_a_note_for_a_drawing_task_only(hand_run: Path, tmp_path: Path):

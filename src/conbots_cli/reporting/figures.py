@@ -66,6 +66,8 @@ __all__ = [
     "REFERENCE_STYLES",
     "TARGET_COLOR",
     "box_panel",
+    "fitted_limits",
+    "statistic_handles",
     "learning_curves_figure",
     "legend_handles",
     "png_bytes",
@@ -98,6 +100,15 @@ def reference_handles(names: Sequence[str]) -> list[Line2D]:
             for name in names]
 
 
+def statistic_handles() -> list[Line2D]:
+    """Legend entries naming what a box plot shows (the learners' points, the median)."""
+    return [
+        Line2D([], [], marker="o", linestyle="", markersize=4, markerfacecolor="#bbbbbb", markeredgecolor="black",
+               label="one learner (mean over the unit's episodes)"),
+        Line2D([], [], color="black", linewidth=1.2, label="median across learners (box: quartiles)"),
+    ]
+
+
 def legend_handles(conditions: Sequence[str]) -> list[Patch]:
     """One legend patch per condition, in the conditions' colours."""
     return [
@@ -106,15 +117,42 @@ def legend_handles(conditions: Sequence[str]) -> list[Patch]:
     ]
 
 
+def fitted_limits(values: Sequence[ArrayLike], references: Sequence[float] = (), *, floor: float | None = None,
+                  ceiling: float | None = None, pad: float = 0.08) -> tuple[float, float]:
+    """A y-range that holds every finite value of ``values`` and ``references`` with ``pad`` of
+    the span on both sides, clipped to [``floor``, ``ceiling``] (a similarity stays within 0–1)."""
+    finite = [np.asarray(v, dtype=np.float64).ravel() for v in values] + [np.asarray(list(references), dtype=np.float64)]
+    data = np.concatenate(finite) if finite else np.empty(0)
+    data = data[np.isfinite(data)]
+    if data.size == 0:
+        return (0.0, 1.0)
+    low, high = float(data.min()), float(data.max())
+    span = max(high - low, 0.02 if ceiling == 1.0 else 1e-6)
+    low, high = low - pad * span, high + pad * span
+    if floor is not None:
+        low = max(low, floor - pad * span * 0.25)
+    if ceiling is not None:
+        high = min(high, ceiling + pad * span * 0.25)
+    return low, high
+
+
+POINT_JITTER = 0.09
+"""Half-width (in game units) over which a box's learner points are spread, evenly (no randomness)."""
+
+
 def box_panel(
     ax: plt.Axes, series: Mapping[str, ArrayLike], title: str, *, ylabel: str = SIMILARITY_LABEL,
-    ylim: tuple[float, float] | None = (-0.02, 1.02), units: Sequence[int] | None = None,
-    references: Mapping[str, float] | None = None,
+    ylim: tuple[float, float] | str | None = "fit", units: Sequence[int] | None = None,
+    references: Mapping[str, float] | None = None, points: bool = True,
 ) -> None:
-    """Box plots per game unit, the conditions side by side, medians joined by a line.
+    """Box plots per game unit, the conditions side by side, medians joined by a line, and every
+    learner as a point over its box (``points``).
 
+    Boxes: the quartiles of the learners' values, the black line their median, whiskers 1.5 IQR.
     ``units`` labels the columns of every series (default 1..n); ``references`` (label → value)
-    are drawn as horizontal lines across the panel (:data:`REFERENCE_STYLES`).
+    are drawn as horizontal lines across the panel (:data:`REFERENCE_STYLES`). ``ylim``: ``"fit"``
+    (default) fits the data and the reference lines (a similarity panel stays within 0–1), a pair
+    fixes it, ``None`` starts at 0.
     """
     present = [c for c in CONDITIONS if c in series]
     width = 0.34 if len(present) > 1 else 0.5
@@ -130,13 +168,19 @@ def box_panel(
             widths=width,
             patch_artist=True,
             manage_ticks=False,
+            showfliers=not points,
             flierprops={"marker": "o", "markersize": 3, "markerfacecolor": CONDITION_COLORS[condition],
                         "markeredgecolor": "black", "alpha": 0.8},
             medianprops={"color": "black", "linewidth": 1.2},
         )
         for patch in boxes["boxes"]:
             patch.set_facecolor(CONDITION_COLORS[condition])
-            patch.set_alpha(0.75)
+            patch.set_alpha(0.55)
+        if points:
+            offsets = np.linspace(-POINT_JITTER, POINT_JITTER, values.shape[0]) if values.shape[0] > 1 else np.zeros(1)
+            for j in range(values.shape[1]):
+                ax.scatter(positions[j] + offsets * width / 0.34, values[:, j], s=9, color=CONDITION_COLORS[condition],
+                           edgecolors="black", linewidths=0.4, zorder=3)
         ax.plot(positions, np.median(values, axis=0), color=CONDITION_COLORS[condition], linewidth=1.2, alpha=0.9)
     for label, value in (references or {}).items():
         style = REFERENCE_STYLES.get(label, {"color": "#555555", "linestyle": "-."})
@@ -144,7 +188,11 @@ def box_panel(
     ax.set_xticks(units)
     ax.set_xticklabels([f"{int(u)}" for u in units])
     ax.set_xlim(units[0] - 0.6, units[-1] + 0.6)
-    if ylim is not None:
+    if isinstance(ylim, str):
+        similarity = ylabel == SIMILARITY_LABEL
+        ax.set_ylim(*fitted_limits([series[c] for c in present], list((references or {}).values()),
+                                   floor=0.0, ceiling=1.0 if similarity else None))
+    elif ylim is not None:
         ax.set_ylim(*ylim)
     else:
         ax.set_ylim(bottom=0)
@@ -196,12 +244,15 @@ def learning_curves_figure(
             for row in range(rows):
                 axes[row][col].set_ylabel("")
     present = [c for c in CONDITIONS if any(c in curves[m] for m in modalities)]
-    handles = legend_handles(present) + reference_handles(list(references or {}))
-    axes[0][-1].legend(handles=handles, loc="best", fontsize=7, framealpha=0.9)
+    handles = legend_handles(present) + statistic_handles() + reference_handles(list(references or {}))
+    ncol = 2 if len(modalities) == 1 else 4
+    legend_rows = -(-len(handles) // ncol)
+    # below the panels, so that it never covers a box or a point
+    fig.legend(handles=handles, loc="lower center", ncol=ncol, fontsize=7, frameon=False)
     title = f"{heading} on {task.upper()}: per-learner mean similarity per game unit"
     title = title.replace(": ", ":\n", 1)  # two lines: a one-panel figure is narrower than the title
     fig.suptitle(title + (" (top) and raw Fréchet distance (bottom)" if distances else ""), fontsize=11)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, (0.15 * legend_rows + 0.08) / fig.get_figheight(), 1.0, 1.0))  # inches → fraction
     return fig
 
 

@@ -58,10 +58,24 @@ body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;max-width:1150px;
 h1,h2,h3{color:#123}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:1.8em}
 table{border-collapse:collapse;margin:.6em 0 1.2em;font-size:.9em}th,td{border:1px solid #bbb;padding:.25em .55em;text-align:right}
 th{background:#eef2f5}td:first-child,th:first-child{text-align:left}.table-caption{font-style:italic;margin:.8em 0 .3em}
-figure{margin:1em 0}figure img{max-width:100%;border:1px solid #ddd}figcaption{font-style:italic;font-size:.9em}
-pre{background:#f6f8fa;padding:.8em;overflow:auto;font-size:.82em}code{background:#f6f8fa;padding:0 .2em}
-.table-wrap{max-width:100%;overflow-x:auto}
+figure{margin:1em 0}figure img{display:block;width:100%;height:auto;border:1px solid #ddd;box-sizing:border-box}
+figcaption{font-style:italic;font-size:.9em}
+pre{background:#f6f8fa;padding:.8em;white-space:pre-wrap;overflow-wrap:anywhere;font-size:.82em}
+code{background:#f6f8fa;padding:0 .2em;overflow-wrap:anywhere}
+.table-wrap{max-width:100%;overflow-x:auto}.table-wrap table{width:max-content}th,td{max-width:22em}
 """
+
+
+FIGURE_ZOOM = 1.4
+"""How far the HTML report enlarges a figure beyond its PNG width to fill the column (110 dpi
+PNGs stay sharp enough at 1.4×)."""
+
+
+def _png_width(data: bytes) -> int | None:
+    """The width in pixels from a PNG's IHDR chunk (``None`` for anything else)."""
+    if len(data) >= 24 and data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR":
+        return int.from_bytes(data[16:20], "big")
+    return None
 
 
 def render_html(blocks: Sequence[Block], title: str) -> str:
@@ -84,10 +98,15 @@ def render_html(blocks: Sequence[Block], title: str) -> str:
             body.append(f'{caption}<div class="table-wrap"><table><thead><tr>{head}</tr></thead>'
                         f"<tbody>{rows}</tbody></table></div>")
         elif isinstance(block, Image):
-            data = base64.b64encode(block.path.read_bytes()).decode("ascii")
+            raw = block.path.read_bytes()
+            data = base64.b64encode(raw).decode("ascii")
             alt = html.escape(block.caption)
+            # the frame is as wide as the page's column, and the image fills it up to
+            # FIGURE_ZOOM × its own width (a small figure is not blown up past readability)
+            width = _png_width(raw)
+            style = f' style="max-width:{round(width * FIGURE_ZOOM)}px"' if width else ""
             body.append(
-                f'<figure><img alt="{alt}" src="data:image/png;base64,{data}"/>'
+                f'<figure{style}><img alt="{alt}" src="data:image/png;base64,{data}"/>'
                 f"<figcaption>{_inline_html(block.caption)}</figcaption></figure>"
             )
         elif isinstance(block, Code):

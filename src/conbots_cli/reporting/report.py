@@ -218,8 +218,8 @@ def _introduction(scores: RunScores, title: str, options: Mapping[str, Any], run
 
 
 def _robustness(scores: RunScores, robustness: str | Path | None, equal_var: bool,
-                say: Progress) -> tuple[list[Block], dict[str, Any] | None]:
-    section = robustness_section(find_robustness(scores.root, robustness), equal_var=equal_var)
+                say: Progress, fig_dir: Path | None = None) -> tuple[list[Block], dict[str, Any] | None]:
+    section = robustness_section(find_robustness(scores.root, robustness), equal_var=equal_var, fig_dir=fig_dir)
     if section is None:
         return [Heading(2, "Robustness"), Para(
             f"No robustness results in `{scores.root / ROBUSTNESS_DIR}` (see docs/report.md for the "
@@ -322,7 +322,7 @@ def build_report(
         blocks += evaluation_section(scores, tasks, guided, registry, letters, fig_dir, say, "guided", "",
                            "-guided" if retention_key is not None else "")
     blocks += paper_section(guided or retained, run_modality)
-    robust_blocks, robust_data = _robustness(scores, robustness, equal_var, say)
+    robust_blocks, robust_data = _robustness(scores, robustness, equal_var, say, fig_dir)
     blocks += robust_blocks
     blocks += provenance_section(scores, options)
     say("training curves")

@@ -50,6 +50,15 @@ def _episode_scores(scores: RunScores, a: TaskAnalysis, condition: str, learner:
     return tuple(similarity), tuple(distance)
 
 
+def _teacher_path(arrays: dict[str, np.ndarray], row: int) -> FloatArray | None:
+    """The teacher's path of stored row ``row`` (``teacher_paths``, NaN-padded; written by
+    evaluations since the teacher's path is stored), or ``None`` when the file has none."""
+    if "teacher_paths" not in arrays:
+        return None
+    path = arrays["teacher_paths"][row, : arrays["lengths"][row]]
+    return path if path.size and np.isfinite(path).all() else None
+
+
 def figure_input(scores: RunScores, a: TaskAnalysis, selection: Sequence[str] | None = None) -> TaskFigureInput | str:
     """The figure input of one analysis, or a note saying why there is none (no stored paths, a
     condition without learners)."""
@@ -65,14 +74,19 @@ def figure_input(scores: RunScores, a: TaskAnalysis, selection: Sequence[str] | 
     n = len(arrays["target_lengths"])
     targets = tuple(arrays["targets"][e, : arrays["target_lengths"][e]] for e in range(n))
     paths: dict[str, tuple[FloatArray | None, ...]] = {}
+    teacher_paths: dict[str, tuple[FloatArray | None, ...]] = {}
     similarity, distance = {}, {}
     for condition, learner in who.items():
         per_episode: list[FloatArray | None] = []
+        teacher: list[FloatArray | None] = []
         for e in range(n):
             rows = np.flatnonzero((arrays["learner"] == learner) & (arrays["condition"] == condition)
                                   & (arrays["unit"] == unit) & (arrays["episode"] == e))
             per_episode.append(arrays["paths"][int(rows[0]), : arrays["lengths"][int(rows[0])]] if rows.size else None)
+            teacher.append(_teacher_path(arrays, int(rows[0])) if rows.size else None)
         paths[condition] = tuple(per_episode)
+        if any(t is not None for t in teacher):
+            teacher_paths[condition] = tuple(teacher)
         similarity[condition], distance[condition] = _episode_scores(scores, a, condition, int(learner), unit, n)
     # the learning curve with the untrained unit 0 when the run has it (and every condition has learners there)
     with_zero = bool(a.curve_similarity) and all(m.shape[0] for m in a.curve_similarity.values())
@@ -81,6 +95,7 @@ def figure_input(scores: RunScores, a: TaskAnalysis, selection: Sequence[str] | 
         task=a.task, modality=a.modality, coupling=a.coupling, units=units, curve=curve, unit=unit,
         learners={c: f"learner {who[c]}" for c in CONDITIONS}, episode_names=tuple(f"episode {e}" for e in range(n)),
         targets=targets, paths=paths, similarity=similarity, distance=distance, selection=tuple(selection or ()),
+        teacher_paths=teacher_paths,
     )
 
 

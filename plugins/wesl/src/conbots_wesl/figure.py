@@ -108,8 +108,9 @@ def straight_strokes(drawings: Sequence[LetterDrawing]) -> str:
         if spread < 3.0 and float(np.linalg.norm(moves.mean(axis=0))) > 10.0:
             dx, dy = moves.mean(axis=0)
             notes.append(f"The {CONDITION_LABELS[condition]} learner draws the same stroke for every letter "
-                         f"(it moves by about ({dx:+.0f}, {dy:+.0f}) board units whatever the letter, within "
-                         f"{spread:.1f}): its policy has learned a drift, not to follow the target.")
+                         f"(it moves by about ({dx:+.0f}, {dy:+.0f}) board units whatever the letter, the same to "
+                         f"within {spread:.1f} board units): its policy has learned a drift toward the board's "
+                         "edge, not to follow the target.")
     return " ".join(notes)
 
 

@@ -67,7 +67,10 @@ def lines_beside_paper(a: TaskAnalysis) -> Table:
         ("", "what", "paper: |t|", "paper: μ+", "paper: μ−", "paper: p", "run: t", "run: μ+", "run: μ−", "run: p"),
         tuple(rows),
         f"{a.task.upper()} H2–H4: the paper's lines (paper's scale, θ and t as printed) beside this run "
-        f"(conbots scale, θ = {a.threshold:g}, t signed connected − not connected).",
+        f"(conbots scale, θ = {a.threshold:g}, t signed connected − not connected). The two θ differ on purpose: "
+        "the paper's H3 threshold is on its own similarity scale, conbots' is on conbots' 0–1 scale "
+        "(docs/scoring.md), where the task sets its own threshold (`conbots tasks` lists it; "
+        "`conbots report --threshold TASK=θ` overrides it); the numbers compare in direction, not in value.",
     )
 
 

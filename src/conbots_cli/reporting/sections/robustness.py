@@ -19,7 +19,9 @@ from conbots_cli.analysis import paper_numbers
 from conbots_cli.analysis.robustness_tables import Row, make_row, summarize
 from conbots_cli.analysis.ttest import ttest_name
 from conbots_cli.errors import ConbotsError
-from conbots_cli.reporting.document import Block, Heading, Para, Table
+from conbots_cli.reporting.document import Block, Heading, Image, Para, Table
+from conbots_cli.reporting.figures import save_figure
+from conbots_cli.reporting.robustness_figure import robustness_heatmap
 from conbots_cli.reporting.run_scores import learner_matrix, read_scores
 from conbots_cli.runtime.text import format_number as num
 from conbots_cli.runtime.text import format_p
@@ -88,8 +90,9 @@ def _summary_para(task: str, summary: dict[str, Any]) -> Para:
 
 
 def _task_blocks(columns: Columns, task: str, units: Sequence[int], equal_var: bool,
-                 data: dict[str, Any]) -> list[Block]:
-    """The Table 4/5-form table of one task and its improvement summary (appends to ``data``)."""
+                 data: dict[str, Any], tested: list[Row] | None = None) -> list[Block]:
+    """The Table 4/5-form table of one task and its improvement summary (appends to ``data``, and
+    the rows with both conditions to ``tested``)."""
     paper = {(r.noise_type, float(r.noise_level), r.unit): r for r in paper_numbers.ROBUSTNESS_TABLES.get(task, ())}
     settings = sorted({(str(n), float(lv)) for n, lv, t in zip(columns["noise"], columns["noise_level"], columns["task"])
                        if t == task}, key=lambda setting: (setting[1], setting[0]))
@@ -104,6 +107,8 @@ def _task_blocks(columns: Columns, task: str, units: Sequence[int], equal_var: b
             row = make_row(task, level, noise, unit, alone, conn, equal_var=equal_var)
             both = bool(conn and alone)
             computed.append(row)
+            if both and tested is not None:
+                tested.append(row)
             pr = paper.get((noise, level, unit))
             rows.append((f"{level:g}", noise, str(unit), num(row.mean_alone), num(row.mean_connected),
                          num(row.improvement) if both else "—", format_p(row.p_value) if both else "—",
@@ -128,7 +133,8 @@ def _task_blocks(columns: Columns, task: str, units: Sequence[int], equal_var: b
 
 
 def robustness_section(
-    source: str | Path | None, *, equal_var: bool = False, units: Sequence[int] | None = None
+    source: str | Path | None, *, equal_var: bool = False, units: Sequence[int] | None = None,
+    fig_dir: str | Path | None = None,
 ) -> tuple[list[Block], dict[str, Any]] | None:
     """The robustness section (the paper's Tables 4–5), or ``None`` when there is nothing to show.
 
@@ -160,8 +166,15 @@ def robustness_section(
              f"similarity (conbots scale), {ttest_name(equal_var)} of connected vs not connected; the paper's "
              "Tables 4–5 beside them (its scale)."),
     ]
+    computed: list[Row] = []
     for task in list(dict.fromkeys(columns["task"].tolist())):
-        blocks += _task_blocks(columns, task, units, equal_var, data)
+        blocks += _task_blocks(columns, task, units, equal_var, data, computed)
+    if fig_dir is not None and computed:
+        path = save_figure(robustness_heatmap(computed, units), Path(fig_dir) / "robustness.png")
+        blocks.append(Image(path, "Robustness heat map: the improvement (connected − not connected, mean similarity "
+                                  "over learners, averaged over the reported units) per task and noise level, one "
+                                  "panel per noise type (σ and radius are different scales); marks: the smallest "
+                                  f"p of the cell's units ({ttest_name(equal_var)}): * < 0.05, ** < 0.01, *** < 0.001."))
     return blocks, data
 
 
