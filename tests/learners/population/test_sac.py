@@ -148,3 +148,30 @@ def test_action_scaling_is_sb3s_float32_round_trip():
     assert np.array_equal(unscale_action(actions), probe.unscale_action(actions))
     assert np.array_equal(scale_action(unscale_action(actions)), probe.scale_action(probe.unscale_action(actions)))
     assert unscale_action(actions).dtype == np.float32
+
+
+@pytest.mark.parametrize("train_freq", [1, 4])
+def test_training_log_rows_are_the_sb3_engines(train_freq):
+    params = SACConfig(**{**SMALL, "learning_starts": 12, "train_freq": train_freq, "reward_transform": "negative-distance"})
+    learner = sb3_learner(params, seed=8, connected=True)
+    theirs: list[dict] = []
+    learner.train_unit(60, torch_seed=31, env_seed=32, log=theirs.append)
+    batched = BatchedSAC(params, [8, 9])
+    ours: list[dict] = []
+    batched.train_unit(board_of([True, False]), 60, [31, 5], [32, 6], logs=[ours.append, None])
+    assert len(ours) == len(theirs) >= 8
+    for mine, sb3 in zip(ours, theirs):
+        assert sorted(mine) == sorted(sb3)
+        assert (mine["steps"], mine["updates"]) == (sb3["steps"], sb3["updates"])
+        for key, value in sb3.items():
+            if value is None:
+                assert mine[key] is None, key
+            else:
+                assert mine[key] == pytest.approx(value, rel=1e-4, abs=1e-5), (key, mine["steps"])
+    assert any(row.get("grad_norm") for row in ours) and any(row.get("critic_grad_norm") for row in ours)
+    # logging changes no number
+    quiet = BatchedSAC(params, [8, 9])
+    quiet.train_unit(board_of([True, False]), 60, [31, 5], [32, 6])
+    for n in range(2):
+        a, b = quiet.state(n), batched.state(n)
+        assert a.card == b.card and all(torch.equal(a.tensors[k], b.tensors[k]) for k in a.tensors)

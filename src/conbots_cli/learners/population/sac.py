@@ -56,6 +56,8 @@ from conbots_cli.learners.population.sac_state import SACLayout, initial_weights
 from conbots_cli.learners.population.stacked import StackedAdam, linear, polyak, put_rows, take_rows
 from conbots_cli.learners.reward_transforms import transform_rewards
 from conbots_cli.learners.sac import SACConfig
+from conbots_cli.learners.sb3_common import RowSink, _Window
+from conbots_cli.runtime.training_log import ROW_STEPS
 
 Tensor = torch.Tensor
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
@@ -124,6 +126,7 @@ class BatchedSAC:
         self._noise: list[torch.Generator] = []
         self._indices: list[np.random.RandomState] = []
         self._spaces: list[spaces.Box] = []
+        self._logging = False
 
     @property
     def count(self) -> int:
@@ -222,10 +225,13 @@ class BatchedSAC:
         current = self._critic(critic, obs, batch["actions"])
         critic_loss = 0.5 * (((current[:, 0] - target_q) ** 2).mean(dim=(1, 2)) + ((current[:, 1] - target_q) ** 2).mean(dim=(1, 2)))
         grads = torch.autograd.grad(critic_loss.sum(), critic)
+        norms = {"critic_grad_norm": _grad_norms(grads)} if self._logging else {}
         self.critic_adam.step(critic, grads, rows)
         q_pi = self._critic(critic, obs, actions_pi)
         actor_loss = (ent_coef * log_prob - torch.minimum(q_pi[:, 0], q_pi[:, 1])).mean(dim=(1, 2))
         grads = torch.autograd.grad(actor_loss.sum(), actor)
+        if self._logging:
+            norms["grad_norm"] = _grad_norms(grads)
         self.actor_adam.step(actor, grads, rows)
         if do_polyak:
             polyak(critic, target, self.params.tau)
@@ -234,7 +240,7 @@ class BatchedSAC:
         put_rows(self.critic_target, target, rows)
         for tensor in self.actor + self.critic:
             tensor.requires_grad_(False)
-        return {"actor_loss": actor_loss.detach(), "critic_loss": critic_loss.detach(), "ent_coef": ent_coef.detach().view(m)}
+        return {"actor_loss": actor_loss.detach(), "critic_loss": critic_loss.detach(), "ent_coef": ent_coef.detach().view(m), **norms}
 
     def _train(self, gradient_steps: int, due: NDArray[np.bool_]) -> list[dict[str, Tensor]]:
         """SB3's ``train(gradient_steps, batch_size)`` for the learners ``due``; returns each
@@ -271,33 +277,48 @@ class BatchedSAC:
         torch_seeds: Sequence[int],
         env_seeds: Sequence[int],
         progress: Callable[[int], None] | None = None,
+        logs: Sequence[RowSink | None] | None = None,
     ) -> int:
         """Train one game unit of ``steps`` steps (rounded up to a multiple of ``train_freq``) for
         every learner on ``board`` (a population board of N learners: ``reset(env_seeds)``, then
         ``step``); learner n's random numbers come from ``torch_seeds[n]`` (module docstring).
-        ``progress(done)`` is called after every step. Returns the steps trained per learner."""
+        ``progress(done)`` is called after every step. ``logs`` (optional, one sink or None per
+        learner) receive each learner's training-log rows as the SB3 engine writes them
+        (:class:`UnitLog`); logging changes no number. Returns the steps trained per learner."""
         freq = int(self.params.train_freq)
         phases = -(-int(steps) // freq)
         self._seed_unit(torch_seeds)
         obs = np.asarray(board.reset(list(env_seeds)), dtype=np.float32)
         gradient_steps = int(self.params.gradient_steps) if self.params.gradient_steps >= 0 else freq
+        log = UnitLog(logs, self.count) if logs is not None and any(sink is not None for sink in logs) else None
+        self._logging = log is not None
         done_steps = 0
         for _ in range(phases):
+            if log is not None:
+                log.phase_start(self.num_timesteps, self.updates)
             for _ in range(freq):
                 scaled = self._actions(obs, self.num_timesteps < self.params.learning_starts)
-                new_obs, rewards, terminated, truncated, final = board.step(unscale_action(scaled))
+                actions = unscale_action(scaled)
+                new_obs, rewards, terminated, truncated, final = board.step(actions)
                 dones = np.asarray(terminated, dtype=bool) | np.asarray(truncated, dtype=bool)
                 self.num_timesteps += 1
                 learned = transform_rewards(rewards, self.params.reward_transform)  # docs/learners.md
                 self.replay.add(obs, final, scaled, learned, dones, np.asarray(truncated, dtype=bool) & ~np.asarray(terminated, dtype=bool))
                 self.episodes += dones
+                if log is not None:
+                    log.step(learned, actions, dones)
                 obs = np.asarray(new_obs, dtype=np.float32)
                 done_steps += 1
                 if progress is not None:
                     progress(done_steps)
             due = self.num_timesteps > self.params.learning_starts
             if gradient_steps > 0 and due.any():
-                self._train(gradient_steps, due)
+                losses = self._train(gradient_steps, due)
+                if log is not None:
+                    log.trained(np.flatnonzero(due), losses)
+        if log is not None:
+            log.finish(self.num_timesteps, self.updates)
+        self._logging = False
         return done_steps
 
     # -- state ---------------------------------------------------------------------------------
@@ -313,9 +334,69 @@ class BatchedSAC:
         load_learner_state(self, index, state, where)
 
 
+def _grad_norms(grads: Sequence[Tensor]) -> Tensor:
+    """Each learner's gradient norm ``(M,)`` over all tensors of one optimizer (SB3's log: the
+    square root of the summed squares of every parameter's gradient)."""
+    return torch.sqrt(sum(g.detach().square().flatten(1).sum(dim=1) for g in grads))  # type: ignore[arg-type]
+
+
+class UnitLog:
+    """The training-log rows of one unit, learner by learner, as the SB3 engine's callback
+    (:func:`conbots_cli.learners.sb3_common.training_callback`) writes them for SAC: a row when a
+    training phase starts after at least :data:`~conbots_cli.runtime.training_log.ROW_STEPS` steps
+    and one at the unit's end; rewards (the ones learned from, as SB3's wrapped environment gives
+    them: float32), returns of the episodes ending in the row, the board actions' mean and SD, the
+    means of each phase's actor loss, critic loss and entropy coefficient, and the gradient norms
+    of every gradient step."""
+
+    def __init__(self, sinks: Sequence[RowSink | None], count: int) -> None:
+        if len(sinks) != count:
+            raise ValueError(f"logs: {len(sinks)} sinks for {count} learners")
+        self.sinks = list(sinks)
+        self.windows = [_Window() for _ in sinks]
+        self.returns = np.zeros(count)
+        self.window_steps = 0
+
+    def _emit(self, steps: NDArray[np.int64], updates: NDArray[np.int64]) -> None:
+        for n, sink in enumerate(self.sinks):
+            if sink is not None:
+                sink(self.windows[n].row(int(steps[n]), int(updates[n])))
+        self.windows = [_Window() for _ in self.sinks]
+        self.window_steps = 0
+
+    def phase_start(self, steps: NDArray[np.int64], updates: NDArray[np.int64]) -> None:
+        if self.window_steps >= ROW_STEPS:
+            self._emit(steps, updates)
+
+    def step(self, rewards: NDArray[np.float64], actions: NDArray[np.float32], dones: NDArray[np.bool_]) -> None:
+        rewards = np.asarray(rewards, dtype=np.float32).astype(np.float64)
+        for n, window in enumerate(self.windows):
+            window.rewards.append(float(rewards[n]))
+            window.actions.append(np.asarray(actions[n], dtype=float).reshape(-1))
+            self.returns[n] += float(rewards[n])
+            if dones[n]:
+                window.returns.append(float(self.returns[n]))
+                self.returns[n] = 0.0
+        self.window_steps += 1
+
+    def trained(self, rows: NDArray[np.int64], losses: Sequence[dict[str, Tensor]]) -> None:
+        for column, key in (("policy_loss", "actor_loss"), ("value_loss", "critic_loss"), ("ent_coef", "ent_coef")):
+            means = np.mean([step[key].double().numpy() for step in losses], axis=0)
+            for position, n in enumerate(rows):
+                self.windows[n].records[column].append(float(means[position]))
+        for column in ("grad_norm", "critic_grad_norm"):
+            for step in losses:
+                for position, n in enumerate(rows):
+                    self.windows[n].records[column].append(float(step[column][position]))
+
+    def finish(self, steps: NDArray[np.int64], updates: NDArray[np.int64]) -> None:
+        if self.window_steps:
+            self._emit(steps, updates)
+
+
 def population_sac(params: SACConfig, init_seeds: Sequence[int]) -> BatchedSAC:
     """The ``population`` hook of the SAC entries: N batched learners from ``init_seeds``."""
     return BatchedSAC(params, init_seeds)
 
 
-__all__ = ["BatchedSAC", "population_sac", "scale_action", "squashed_sample", "unscale_action"]
+__all__ = ["BatchedSAC", "UnitLog", "population_sac", "scale_action", "squashed_sample", "unscale_action"]
