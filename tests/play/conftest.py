@@ -1,12 +1,10 @@
-"""Helpers of the play tests: a session server in a thread, Chromium through Playwright.
+"""Fixtures of the play tests: a session server in a thread, Chromium through Playwright.
 
 The browser tests skip cleanly where the system's ``chromium`` or the playwright package is
 absent (only the Python package is used; never ``playwright install``)."""
 
 from __future__ import annotations
 
-import shutil
-import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -17,32 +15,8 @@ pytest.importorskip("starlette")
 pytest.importorskip("uvicorn")
 
 from conbots_cli.play.config import PlayConfig  # noqa: E402
-from conbots_cli.play.run import PreparedPlay, prepare_play, start_in_thread  # noqa: E402
-
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync"]
-FAST = {"step_rate": 100.0, "max_steps": 30}
-"""Short, fast trials for the tests (30 steps at 100 steps/s)."""
-
-
-class Served:
-    """A prepared session served in a daemon thread."""
-
-    def __init__(self, prepared: PreparedPlay) -> None:
-        self.prepared = prepared
-        self.thread = start_in_thread(prepared.server, prepared.sock)
-
-    @property
-    def session(self) -> Any:
-        return self.prepared.session
-
-    def url(self, role: str = "learner") -> str:
-        return self.prepared.urls[role]
-
-    def stop(self) -> None:
-        self.prepared.server.should_exit = True
-        self.thread.join(10)
+from conbots_cli.play.run import prepare_play  # noqa: E402
+from play_helpers import ARGS, CHROMIUM, FAST, Served  # noqa: E402
 
 
 @pytest.fixture
@@ -75,11 +49,3 @@ def browser() -> Iterator[Any]:
             yield instance
         finally:
             instance.close()
-
-
-def wait_for(predicate: Callable[[], bool], timeout: float = 20.0, what: str = "condition") -> None:
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.02)

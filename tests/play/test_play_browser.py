@@ -18,7 +18,7 @@ from conbots_cli.play.folder import read_trial
 from conbots_cli.play.trial import replay_pointer_path
 from conbots_cli.tasks import get_task
 from conbots_cli.teachers import resolve_teacher
-from conftest import wait_for
+from play_helpers import wait_for
 
 VIEW = {"width": 700, "height": 720}
 

@@ -16,6 +16,7 @@ from conbots_cli.teachers.quality import rollout_teacher
 from conbots_cli.teachers import resolve_teacher
 from conbots_cli.teachers.training_config import TeacherEnvConfig
 from conbots_cli.tasks import get_task
+from play_helpers import ARGS, CHROMIUM
 
 iio = pytest.importorskip("imageio.v3")
 
@@ -84,8 +85,6 @@ def test_recording_episode_from_a_simulated_recording(tmp_path: Path):
 
 
 def test_replay_page_plays_pauses_and_seeks(tmp_path: Path):
-    from conftest import CHROMIUM, ARGS
-
     if CHROMIUM is None:
         pytest.skip("chromium is not installed")
     sync_api = pytest.importorskip("playwright.sync_api")
