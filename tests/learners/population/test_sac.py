@@ -158,7 +158,8 @@ def test_training_log_rows_are_the_sb3_engines(train_freq):
     learner.train_unit(60, torch_seed=31, env_seed=32, log=theirs.append)
     batched = BatchedSAC(params, [8, 9])
     ours: list[dict] = []
-    batched.train_unit(board_of([True, False]), 60, [31, 5], [32, 6], logs=[ours.append, None])
+    others: list[int] = []
+    batched.train_unit(board_of([True, False]), 60, [31, 5], [32, 6], log=lambda n, row: ours.append(row) if n == 0 else others.append(n))
     assert len(ours) == len(theirs) >= 8
     for mine, sb3 in zip(ours, theirs):
         assert sorted(mine) == sorted(sb3)
@@ -169,6 +170,7 @@ def test_training_log_rows_are_the_sb3_engines(train_freq):
             else:
                 assert mine[key] == pytest.approx(value, rel=1e-4, abs=1e-5), (key, mine["steps"])
     assert any(row.get("grad_norm") for row in ours) and any(row.get("critic_grad_norm") for row in ours)
+    assert others == [1] * len(ours)
     # logging changes no number
     quiet = BatchedSAC(params, [8, 9])
     quiet.train_unit(board_of([True, False]), 60, [31, 5], [32, 6])

@@ -277,25 +277,26 @@ class BatchedSAC:
         torch_seeds: Sequence[int],
         env_seeds: Sequence[int],
         progress: Callable[[int], None] | None = None,
-        logs: Sequence[RowSink | None] | None = None,
+        log: Callable[[int, dict[str, Any]], None] | None = None,
     ) -> int:
         """Train one game unit of ``steps`` steps (rounded up to a multiple of ``train_freq``) for
         every learner on ``board`` (a population board of N learners: ``reset(env_seeds)``, then
         ``step``); learner n's random numbers come from ``torch_seeds[n]`` (module docstring).
-        ``progress(done)`` is called after every step. ``logs`` (optional, one sink or None per
-        learner) receive each learner's training-log rows as the SB3 engine writes them
-        (:class:`UnitLog`); logging changes no number. Returns the steps trained per learner."""
+        ``progress(done)`` is called after every step. ``log(n, row)`` (optional; the engine's
+        :data:`~conbots_cli.learners.population.LogSink`) receives learner n's training-log rows as
+        the SB3 engine writes them (:class:`UnitLog`); logging changes no number. Returns the steps
+        trained per learner."""
         freq = int(self.params.train_freq)
         phases = -(-int(steps) // freq)
         self._seed_unit(torch_seeds)
         obs = np.asarray(board.reset(list(env_seeds)), dtype=np.float32)
         gradient_steps = int(self.params.gradient_steps) if self.params.gradient_steps >= 0 else freq
-        log = UnitLog(logs, self.count) if logs is not None and any(sink is not None for sink in logs) else None
-        self._logging = log is not None
+        rows_log = None if log is None else UnitLog([_sink(log, n) for n in range(self.count)], self.count)
+        self._logging = rows_log is not None
         done_steps = 0
         for _ in range(phases):
-            if log is not None:
-                log.phase_start(self.num_timesteps, self.updates)
+            if rows_log is not None:
+                rows_log.phase_start(self.num_timesteps, self.updates)
             for _ in range(freq):
                 scaled = self._actions(obs, self.num_timesteps < self.params.learning_starts)
                 actions = unscale_action(scaled)
@@ -305,8 +306,8 @@ class BatchedSAC:
                 learned = transform_rewards(rewards, self.params.reward_transform)  # docs/learners.md
                 self.replay.add(obs, final, scaled, learned, dones, np.asarray(truncated, dtype=bool) & ~np.asarray(terminated, dtype=bool))
                 self.episodes += dones
-                if log is not None:
-                    log.step(learned, actions, dones)
+                if rows_log is not None:
+                    rows_log.step(learned, actions, dones)
                 obs = np.asarray(new_obs, dtype=np.float32)
                 done_steps += 1
                 if progress is not None:
@@ -314,10 +315,10 @@ class BatchedSAC:
             due = self.num_timesteps > self.params.learning_starts
             if gradient_steps > 0 and due.any():
                 losses = self._train(gradient_steps, due)
-                if log is not None:
-                    log.trained(np.flatnonzero(due), losses)
-        if log is not None:
-            log.finish(self.num_timesteps, self.updates)
+                if rows_log is not None:
+                    rows_log.trained(np.flatnonzero(due), losses)
+        if rows_log is not None:
+            rows_log.finish(self.num_timesteps, self.updates)
         self._logging = False
         return done_steps
 
@@ -332,6 +333,11 @@ class BatchedSAC:
         """Restore learner ``index`` from a batched or an SB3 SAC learner's state;
         :class:`~conbots_cli.errors.ConbotsError` starting with ``where`` when it does not fit."""
         load_learner_state(self, index, state, where)
+
+
+def _sink(log: Callable[[int, dict[str, Any]], None], index: int) -> RowSink:
+    """Learner ``index``'s row sink of the engine's ``log(n, row)``."""
+    return lambda row: log(index, dict(row))
 
 
 def _grad_norms(grads: Sequence[Tensor]) -> Tensor:
