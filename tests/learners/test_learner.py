@@ -254,26 +254,27 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
 
 
 def test_full_disk_is_a_clear_error_and_keeps_finished_snapshots(tmp_path, capsys, monkeypatch):
-    import safetensors.torch
-
+    # the snapshot's bytes are written by Python (issue 13: safetensors' own writer reported a full
+    # disk as a SafetensorError); the real full disk is tried on a tmpfs in tests/test_bad_inputs.py
     run = tmp_path / "run"
-    original = safetensors.torch.save_file
+    original = Path.write_bytes
     calls = {"n": 0}
 
-    def filling(*args, **kwargs):
-        calls["n"] += 1
-        if calls["n"] == 2:
-            raise OSError(errno.ENOSPC, "No space left on device")
-        return original(*args, **kwargs)
+    def filling(self, data):
+        if self.name.endswith(".safetensors.tmp"):
+            calls["n"] += 1
+            if calls["n"] == 2:
+                raise OSError(errno.ENOSPC, "No space left on device")
+        return original(self, data)
 
-    monkeypatch.setattr(safetensors.torch, "save_file", filling)
+    monkeypatch.setattr(Path, "write_bytes", filling)
     assert main(["train-learner", "--out", str(run), *ARGS]) == 2
     message = _error(capsys)
     assert "unit-01.safetensors: could not write (No space left on device)" in message
     layout = RunLayout(run)
     assert snapshots.is_complete(layout.snapshot_stem(0, "alone", 0))
     assert not list(layout.chain_dir(0, "alone").glob(".*"))  # the temporary file is gone
-    monkeypatch.setattr(safetensors.torch, "save_file", original)
+    monkeypatch.setattr(Path, "write_bytes", original)
     assert main(["train-learner", "--out", str(run), *ARGS]) == 0
     assert "1 snapshots written, 1 already there" in capsys.readouterr().out
 
