@@ -169,3 +169,19 @@ def test_engine_choice_and_errors(tmp_path, capsys):
     assert "engine" not in json.loads((tmp_path / "a" / "manifest.json").read_text())["config"]
     assert main(["train-learner", "--out", str(tmp_path / "b"), "--engine", "fast", *args]) == 2
     assert "engine" in capsys.readouterr().err
+
+
+def test_the_training_log_is_the_sb3_engines(reference, tmp_path):
+    """Batched chains write training.csv with the sb3 engine's rows: the same steps, updates and
+    (to float rounding, before any path parts) the same rewards, losses, entropies and norms."""
+    from conbots_cli.runtime.training_log import read_training_log
+
+    sb3 = tmp_path / "sb3"
+    train_run(sb3, LearnerRunConfig(**{**TINY, "learners": 1, "units": 1, "engine": "sb3"}))
+    for condition in ("connected", "alone"):
+        ours = read_training_log(reference / f"learners/learner-00/{condition}/training.csv")
+        theirs = read_training_log(sb3 / f"learners/learner-00/{condition}/training.csv")
+        rows = len(theirs["steps"])
+        assert rows == 10 and ours["steps"][:rows] == theirs["steps"] and ours["updates"][:rows] == theirs["updates"]
+        for column in ("reward", "policy_loss", "value_loss", "entropy", "grad_norm", "action_mean", "action_std", "explained_variance"):
+            assert ours[column][:rows] == pytest.approx(theirs[column], rel=1e-4, abs=1e-6, nan_ok=True), column

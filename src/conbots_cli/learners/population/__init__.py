@@ -29,6 +29,8 @@ from conbots_cli.learners.protocol import LearnerState
 
 PopulationProgress = Callable[[int], None]
 """Called after every population step with the steps done so far in the unit (all learners)."""
+LogSink = Callable[[int, dict[str, Any]], None]
+"""``log(n, row)``: a training-log row of learner n (:data:`conbots_cli.runtime.training_log.LEARNER_COLUMNS`)."""
 
 
 class Board(Protocol):
@@ -59,10 +61,13 @@ class PopulationLearners(Protocol):
         torch_seeds: Sequence[int],
         env_seeds: Sequence[int],
         progress: PopulationProgress | None = None,
+        log: LogSink | None = None,
     ) -> int:
         """Train one game unit of ``steps`` steps (rounded up like the algorithm's
         ``unit_granularity``) for every learner: ``board.reset(env_seeds)``, learner n draws its
-        random numbers from ``torch_seeds[n]`` only. Returns the steps trained per learner."""
+        random numbers from ``torch_seeds[n]`` only. ``log`` (optional to implement: the engine
+        passes it only when ``train_unit`` takes it) receives training-log rows. Returns the
+        steps trained per learner."""
 
     def state(self, index: int) -> LearnerState:
         """Learner ``index``'s resumable state, in the algorithm's snapshot tensors (a copy)."""
@@ -80,4 +85,4 @@ def has_population(algorithm: Any, params: Any) -> bool:
     return True if supports is None else bool(supports(params))
 
 
-__all__ = ["Board", "PopulationLearners", "PopulationProgress", "has_population"]
+__all__ = ["Board", "LogSink", "PopulationLearners", "PopulationProgress", "has_population"]

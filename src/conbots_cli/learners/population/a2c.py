@@ -54,7 +54,7 @@ from numpy.typing import NDArray
 from conbots_cli.board import physics
 from conbots_cli.errors import ConbotsError
 from conbots_cli.learners.a2c import OPTIMIZER_PREFIX, POLICY_PREFIX, A2CConfig
-from conbots_cli.learners.population import Board, PopulationProgress
+from conbots_cli.learners.population import Board, LogSink, PopulationProgress
 from conbots_cli.learners.protocol import LearnerState
 from conbots_cli.learners.seeds import seeded_generators
 from conbots_cli.runtime.jsonsafe import json_ready
@@ -195,10 +195,13 @@ class BatchedA2C:
 
     def train_unit(
         self, board: Board, steps: int, torch_seeds: Sequence[int], env_seeds: Sequence[int],
-        progress: PopulationProgress | None = None,
+        progress: PopulationProgress | None = None, log: LogSink | None = None,
     ) -> int:
         """One game unit for every learner (:meth:`PopulationLearners.train_unit`): ``ceil(steps /
-        n_steps)`` rollouts of ``n_steps`` steps, one update after each. Returns the steps trained."""
+        n_steps)`` rollouts of ``n_steps`` steps, one update after each. With ``log``,
+        ``log(n, row)`` after every update of learner n: its training-log row
+        (:data:`conbots_cli.runtime.training_log.LEARNER_COLUMNS`, as the sb3 engine's A2C rows).
+        Returns the steps trained."""
         count, n_steps = self.count, self.params.n_steps
         if len(torch_seeds) != count or len(env_seeds) != count:
             raise ValueError(f"{len(torch_seeds)} torch and {len(env_seeds)} env seeds for {count} learners")
@@ -208,6 +211,7 @@ class BatchedA2C:
         shufflers = [np.random.RandomState(int(seed)) for seed in torch_seeds]
         observations = board.reset(env_seeds)
         starts = np.ones(count, dtype=bool)
+        episode = np.zeros(count)  # running training-episode returns (for the log)
         done = 0
         for _ in range(rollouts):
             buffer, observations, starts, dones = self._collect(board, observations, starts, noise[done : done + n_steps], done, progress)
@@ -218,12 +222,43 @@ class BatchedA2C:
                 self.params.gamma, self.params.gae_lambda,
             )
             order = np.stack([shuffler.permutation(n_steps) for shuffler in shufflers])  # (N, n_steps)
-            self.update(
+            stats = self.update(
                 _take(buffer["observations"], order), _take(buffer["actions"], order),
                 _take(advantages, order), _take(returns, order),
             )
+            if log is not None:
+                self._log_rows(log, buffer, returns, stats, episode, int(done))
         self.steps += total
         return total
+
+    def _log_rows(
+        self, log: LogSink, buffer: dict[str, NDArray[Any]], returns: NDArray[np.float32], stats: dict[str, NDArray[Any]],
+        episode: NDArray[np.float64], done: int,
+    ) -> None:
+        """One training-log row per learner for the rollout just used (the sb3 engine's columns):
+        ``episode`` ``(N,)`` carries the running episode returns over rollouts (updated in place)."""
+        rewards, clipped, ended = buffer["env_rewards"].astype(np.float64), buffer["clipped"].astype(np.float64), buffer["dones"]
+        values = buffer["values"]
+        var_y = np.var(returns, axis=0)
+        explained = np.where(var_y == 0, np.nan, 1 - np.var(returns - values, axis=0) / np.where(var_y == 0, 1, var_y))
+        for n in range(self.count):
+            finished = []
+            for t in range(rewards.shape[0]):
+                episode[n] += rewards[t, n]
+                if ended[t, n]:
+                    finished.append(float(episode[n]))
+                    episode[n] = 0.0
+            row: dict[str, Any] = {
+                "steps": int(self.steps[n]) + done,
+                "updates": int(self.updates[n]),
+                "reward": float(rewards[:, n].mean()),
+                "episode_return": float(np.mean(finished)) if finished else None,
+                "action_mean": float(clipped[:, n].mean()),
+                "action_std": float(clipped[:, n].std()),
+                "explained_variance": None if np.isnan(explained[n]) else float(explained[n]),
+            }
+            row.update({key: float(value[n]) for key, value in stats.items()})
+            log(n, row)
 
     def _collect(
         self, board: Board, observations: NDArray[np.float32], starts: NDArray[np.bool_], noise: torch.Tensor,
@@ -238,6 +273,9 @@ class BatchedA2C:
             "rewards": np.zeros((n_steps, count), dtype=np.float32),
             "episode_starts": np.zeros((n_steps, count), dtype=np.float32),
             "values": np.zeros((n_steps, count), dtype=np.float32),
+            "env_rewards": np.zeros((n_steps, count), dtype=np.float32),
+            "clipped": np.zeros((n_steps, count, 2), dtype=np.float32),
+            "dones": np.zeros((n_steps, count), dtype=bool),
         }
         dones = np.zeros(count, dtype=bool)
         weights = self._frozen
@@ -249,8 +287,11 @@ class BatchedA2C:
                 mean = self._rollout_mlp(x, "policy")[:, 0, :]
                 values = self._rollout_mlp(x, "value")[:, 0, 0]
                 actions = (noise[t] * std + mean).numpy()
-            new_observations, reward, terminated, truncated, final = board.step(np.minimum(np.maximum(actions, -ACTION_LIMIT), ACTION_LIMIT))
+            clipped = np.minimum(np.maximum(actions, -ACTION_LIMIT), ACTION_LIMIT)
+            new_observations, reward, terminated, truncated, final = board.step(clipped)
             rewards = reward.astype(np.float32)
+            buffer["env_rewards"][t] = rewards
+            buffer["clipped"][t] = clipped
             bootstrap = truncated & ~terminated
             if bootstrap.any():  # SB3's timeout bootstrap: reward += gamma * V(terminal observation)
                 with torch.no_grad():
@@ -263,6 +304,7 @@ class BatchedA2C:
             buffer["values"][t] = values.numpy()
             observations = np.asarray(new_observations, dtype=np.float32)
             dones = np.asarray(terminated, dtype=bool) | np.asarray(truncated, dtype=bool)
+            buffer["dones"][t] = dones
             starts = dones
             if progress is not None:
                 progress(done + t + 1)
@@ -298,9 +340,16 @@ class BatchedA2C:
         """The gradients of every learner's loss on ``batch`` (as :meth:`losses`), clipped to
         ``max_grad_norm`` per learner as ``clip_grad_norm_`` clips a policy's (the norm of the
         parameters' norms); in :attr:`names` order, each ``(N, *shape)``."""
-        grads = self.raw_gradients(*batch)
-        coef = self._clip_coefficients(grads)
-        return [g.mul_(coef.view(self.count, *([1] * (g.dim() - 1)))) for g in grads]
+        return self._clipped_gradients(batch)[0]
+
+    def _clipped_gradients(self, batch: Sequence[torch.Tensor]) -> tuple[list[torch.Tensor], dict[str, NDArray[Any]]]:
+        """:meth:`gradients` and the update's log values per learner (SB3's logged losses, the
+        entropy, the gradient norm before clipping)."""
+        grads, losses = self._gradients_and_losses(*batch)
+        coef, total = self._clip_coefficients(grads, with_norm=True)
+        stats = {key: value.numpy() for key, value in losses.items()}
+        stats["grad_norm"] = total.numpy()
+        return [g.mul_(coef.view(self.count, *([1] * (g.dim() - 1)))) for g in grads], stats
 
     def autograd_gradients(self, *batch: torch.Tensor) -> list[torch.Tensor]:
         """The unclipped gradients of :meth:`losses` by autograd (the reference of :meth:`raw_gradients`)."""
@@ -316,6 +365,13 @@ class BatchedA2C:
         With δ = a − μ: ∂L/∂μ = −(adv / B) · δ / σ², ∂L/∂log σ = −(1/B) Σ_b adv · (δ²/σ² − 1)
         (− ent_coef with the entropy bonus), ∂L/∂v = −2 · vf_coef · (ret − v) / B, then back through
         each tanh MLP (∂tanh = 1 − h²)."""
+        return self._gradients_and_losses(observations, actions, advantages, returns)[0]
+
+    def _gradients_and_losses(
+        self, observations: torch.Tensor, actions: torch.Tensor, advantages: torch.Tensor, returns: torch.Tensor
+    ) -> tuple[list[torch.Tensor], dict[str, torch.Tensor]]:
+        """:meth:`raw_gradients` and, from the same forward pass, the logged values per learner
+        ``(N,)``: ``policy_loss``, ``value_loss`` and ``entropy`` (as :meth:`losses`)."""
         params, rows = self.params, observations.shape[1]
         if params.normalize_advantage:
             advantages = (advantages - advantages.mean(dim=1, keepdim=True)) / (advantages.std(dim=1, keepdim=True) + 1e-8)
@@ -330,8 +386,16 @@ class BatchedA2C:
             if params.ent_coef:
                 grads["log_std"] = grads["log_std"] - params.ent_coef
             grads.update(self._backward("policy", policy_cache, -weight * delta / var))
-            grads.update(self._backward("value", value_cache, (-2.0 * params.vf_coef / rows) * (returns - values[..., 0]).unsqueeze(-1)))
-        return [grads[name] for name in self.names]
+            error = returns - values[..., 0]
+            grads.update(self._backward("value", value_cache, (-2.0 * params.vf_coef / rows) * error.unsqueeze(-1)))
+            log_std = std.log()
+            log_prob = (-(delta * delta) / (2 * var) - log_std - LOG_SQRT_2PI).sum(dim=-1)
+            logged = {
+                "policy_loss": -(advantages * log_prob).mean(dim=1),
+                "value_loss": (error * error).mean(dim=1),
+                "entropy": (0.5 + 0.5 * math.log(2 * math.pi) + log_std).sum(dim=-1)[:, 0],
+            }
+        return [grads[name] for name in self.names], logged
 
     def _forward_cached(self, x: torch.Tensor, part: str) -> tuple[torch.Tensor, list[torch.Tensor]]:
         """:meth:`_rollout_mlp` keeping every layer's input (for :meth:`_backward`)."""
@@ -356,18 +420,23 @@ class BatchedA2C:
                 grad = torch.bmm(grad, self._frozen[f"{names[index]}.weight"]) * (1.0 - x * x)  # x = tanh(previous)
         return found
 
-    def _clip_coefficients(self, grads: Sequence[torch.Tensor]) -> torch.Tensor:
-        """``clip_grad_norm_``'s factor per learner ``(N,)``: max_norm / (‖(‖g_i‖)_i‖ + 1e−6), at most 1."""
+    def _clip_coefficients(self, grads: Sequence[torch.Tensor], with_norm: bool = False) -> Any:
+        """``clip_grad_norm_``'s factor per learner ``(N,)``: max_norm / (‖(‖g_i‖)_i‖ + 1e−6), at
+        most 1 (with ``with_norm``: and the norm itself)."""
         norms = torch.stack([torch.linalg.vector_norm(g.reshape(self.count, -1), 2, dim=1) for g in grads], dim=1)
         total = torch.linalg.vector_norm(norms, 2, dim=1)
-        return torch.clamp(self.params.max_grad_norm / (total + 1e-6), max=1.0)
+        coef = torch.clamp(self.params.max_grad_norm / (total + 1e-6), max=1.0)
+        return (coef, total) if with_norm else coef
 
-    def update(self, observations: NDArray[np.float32], actions: NDArray[np.float32], advantages: NDArray[np.float32], returns: NDArray[np.float32]) -> None:
+    def update(
+        self, observations: NDArray[np.float32], actions: NDArray[np.float32], advantages: NDArray[np.float32], returns: NDArray[np.float32]
+    ) -> dict[str, NDArray[Any]]:
         """One A2C update of every learner on its (shuffled) rollout: arrays ``(N, B, …)``;
         RMSprop element by element as torch's single-tensor implementation (``_foreach`` ops: on
-        the CPU a loop over the same per-tensor kernels)."""
+        the CPU a loop over the same per-tensor kernels). Returns per learner ``(N,)`` the
+        training-log values of the update (losses, entropy, gradient norm before clipping)."""
         batch = [torch.from_numpy(np.ascontiguousarray(a)) for a in (observations, actions, advantages, returns)]
-        grads = self.gradients(batch)
+        grads, stats = self._clipped_gradients(batch)
         with torch.no_grad():
             torch._foreach_mul_(self.square_avg, RMSPROP_ALPHA)
             torch._foreach_addcmul_(self.square_avg, grads, grads, value=1 - RMSPROP_ALPHA)
@@ -376,6 +445,7 @@ class BatchedA2C:
             torch._foreach_addcdiv_(self.leaves, grads, average, value=-float(self.params.learning_rate))
         self.optimizer_steps += 1
         self.updates += 1
+        return stats
 
     # -- state ---------------------------------------------------------------------------------
 

@@ -18,6 +18,9 @@ own seeds and its own board rows (the rule of :mod:`conbots_cli.learners.populat
 A2C tested bitwise for a learner alone and among others), so any share of any size gives the same
 snapshots, and a killed run resumes from them exactly as the sb3 engine does.
 
+Every chain writes its training log (``training.csv``, :mod:`conbots_cli.runtime.training_log`)
+as the sb3 engine does, when the batched learners give rows (``train_unit(..., log=)``).
+
 Progress events are the sb3 engine's, per chain: ``unit_start``, ``steps`` every
 :data:`~conbots_cli.learners.chains.PROGRESS_EVERY` steps, ``unit_done`` and ``chain_done``. A
 snapshot's ``timings.train_seconds`` is the round's wall time divided by the chains in it.
@@ -34,11 +37,12 @@ from typing import Any
 from conbots_cli.board.population import PopulationBoard
 from conbots_cli.errors import ConbotsError
 from conbots_cli.learners import snapshots
-from conbots_cli.learners.chains import PROGRESS_EVERY, ChainJob, ChainResult, save_unit_snapshot
+from conbots_cli.learners.chains import PROGRESS_EVERY, ChainJob, ChainResult, accepts_log, save_unit_snapshot
 from conbots_cli.learners.config import LearnerRunConfig
 from conbots_cli.learners.population import PopulationLearners
 from conbots_cli.learners.seeds import derive_seed, torch_threads
 from conbots_cli.runtime import runs
+from conbots_cli.runtime.training_log import LOG_FILE, TENSORBOARD_DIR, TrainingLog
 from conbots_cli.tasks.environments import task_episodes
 from conbots_cli.teachers import resolve_teacher
 
@@ -100,6 +104,7 @@ class _Member:
 
     job: ChainJob
     next_unit: int
+    log: TrainingLog
     result: ChainResult = field(init=False)
 
     def __post_init__(self) -> None:
@@ -131,7 +136,26 @@ def train_population(job: PopulationJob, report: runs.Report, should_stop: runs.
     order. Stops after a whole round when ``should_stop()`` turns true. One torch thread."""
     config = LearnerRunConfig.model_validate(job.config)
     layout = runs.RunLayout(Path(job.run_dir))
-    members = [_Member(chain, chain.first_unit) for chain in job.chains]
+    members = []
+    for chain in job.chains:
+        chain_dir = layout.chain_dir(chain.learner, chain.condition)
+        log = TrainingLog(chain_dir / LOG_FILE, keep_through=chain.resume_from, tensorboard_dir=chain_dir / TENSORBOARD_DIR, tag_prefix="learner/")
+        members.append(_Member(chain, chain.first_unit, log))
+    try:
+        _train_members(config, job, layout, members, report, should_stop)
+    finally:
+        for member in members:
+            member.log.close()
+    for member in members:
+        report(runs.Event("chain_done", member.job.learner, member.job.condition))
+    return [member.result for member in members]
+
+
+def _train_members(
+    config: LearnerRunConfig, job: PopulationJob, layout: runs.RunLayout, members: list[_Member], report: runs.Report,
+    should_stop: runs.ShouldStop,
+) -> None:
+    """:func:`train_population`'s loop: load, unit 0, then rounds until done or stopped."""
     with torch_threads(1):
         teacher = resolve_teacher(job.teacher_spec)
         population = build_population(config, job.chains)
@@ -153,9 +177,6 @@ def train_population(job: PopulationJob, report: runs.Report, should_stop: runs.
                 population = _regroup(config, population, active, running)
                 active = running
             _train_round(config, job, population, active, teacher, report)
-    for member in members:
-        report(runs.Event("chain_done", member.job.learner, member.job.condition))
-    return [member.result for member in members]
 
 
 def _train_round(
@@ -174,10 +195,14 @@ def _train_round(
             for member in members:
                 report(runs.Event("steps", member.job.learner, member.job.condition, member.next_unit, float(done)))
 
+    def log(index: int, row: dict[str, Any]) -> None:
+        members[index].log.write({"unit": members[index].next_unit, **row})
+
     board = population_board([config] * len(members), [m.job.condition for m in members], teacher)
+    extra = {"log": log} if accepts_log(population) else {}  # type: ignore[arg-type]
     started = time.perf_counter()
     trained = population.train_unit(
-        board, config.steps_per_unit, [s["torch"] for s in seeds], [s["env"] for s in seeds], progress
+        board, config.steps_per_unit, [s["torch"] for s in seeds], [s["env"] for s in seeds], progress, **extra
     )
     seconds = (time.perf_counter() - started) / len(members)
     for index, member in enumerate(members):
