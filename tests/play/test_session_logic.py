@@ -100,6 +100,7 @@ def play_trials(folder: PlayFolder, config: PlayConfig, code: str, pointer_gain:
     """Run a session's trials without a server: a scripted person who moves toward the (noisy)
     target they see by ``pointer_gain`` of the gap."""
     plan = trial_plan(config, FC)
+    folder.write_references(FC, plan, OracleTeacher())
     name, ended = folder.new_session(code, config.teacher, config.condition, len(plan))
     session = PlaySession(config, FC, plan, folder, Subjects(config.teacher, code, name), OracleTeacher())
     session.next_trial = ended
@@ -138,6 +139,11 @@ def test_participants_run_is_reported(tmp_path: Path):
     text = result.markdown.read_text()
     assert "Retention test" in text and "no retention test was run" not in text
     assert "| 0 (untrained) | 0.0" in text  # the baseline trials are unit 0
+    references = pa_csv.read_csv(out / "references.csv").to_pylist()
+    assert {(r["reference"], r["coupling"]) for r in references} == {
+        (name, "none-hidden") for name in ("motionless", "heuristic", "teacher")} and len(references) == 6
+    retention_part = text.split("## Performance under guidance")[0]
+    assert "no reference lines" not in retention_part and "motionless path's similarity" in retention_part
     assert (out / "paths" / "fc-none-hidden.npz").is_file()
     assert main(["replay", str(out), "--learner", "2", "--unit", "2", "--coupling", "none-hidden", "--episode", "1",
                  "--out", str(tmp_path / "p.html")]) == 0

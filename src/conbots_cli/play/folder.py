@@ -14,6 +14,7 @@ Layout of ``OUT`` (one folder for a study; every ``conbots play --out OUT`` adds
                                            (retention, teacher not drawn; ``none`` when it is drawn)
     OUT/participants.csv                   learner index → participant code and condition
     OUT/paths/<task>-none-hidden.npz       the retention paths (learner and teacher), for figures and replay
+    OUT/references.csv                     reference lines on the retention episodes (motionless, heuristic, teacher)
 
 A trial that ends by a disconnect or Ctrl-C is written with ``complete = false`` on every row and
 listed as incomplete in ``session.json``; it never enters ``recording.csv`` or the scores. Earlier
@@ -34,9 +35,12 @@ import pyarrow as pa
 import pyarrow.csv as pa_csv
 
 from conbots_cli.errors import ConbotsError
+from conbots_cli.board.config import NoiseConfig
+from conbots_cli.evaluation.episodes import EvaluationSet, EvaluationSettings
 from conbots_cli.evaluation.parts import write_part
-from conbots_cli.evaluation.scores import SCORE_COLUMNS, paths_arrays, write_score_table
-from conbots_cli.play.config import PlayConfig
+from conbots_cli.evaluation.references import REFERENCE_NAMES, compute_references
+from conbots_cli.evaluation.scores import REFERENCES_CSV, SCORE_COLUMNS, paths_arrays, write_reference_table, write_score_table
+from conbots_cli.play.config import PlayConfig, TrialPlan
 from conbots_cli.play.trial import ROW_COLUMNS
 from conbots_cli.runtime import runs
 from conbots_cli.runtime.io import atomic_path, read_json_file, write_json_atomic
@@ -165,6 +169,28 @@ class PlayFolder:
         self.write_session(name, session)
         self.rebuild(task)
         return path
+
+    def write_references(self, task: Task, plan: Sequence[TrialPlan], teacher: Any) -> bool:
+        """Learner mode: ``OUT/references.csv``, the reference lines of ``conbots evaluate``
+        (motionless path, heuristic follower, the teacher's own path; no spring) on the retention
+        trials' episodes and noise, so the report can set the participants against them. Written
+        once per folder; returns whether it was written now."""
+        path = self.root / REFERENCES_CSV
+        retention = {t.episode_index: t for t in plan if t.phase != "practice"}
+        if self.config.mode != "learner" or teacher is None or not retention or path.exists():
+            return False
+        trials = [retention[i] for i in sorted(retention)]
+        evaluation = EvaluationSet([t.episode for t in trials], [t.offsets for t in trials], [t.episode_seed for t in trials])
+        noise = NoiseConfig(kind=self.config.noise.kind, level=self.config.noise.effective_level)
+        settings = EvaluationSettings(task=task.name, plugin=task.plugin, coupling="none", episodes=len(trials),
+                                      noise=noise, seed=self.config.evaluation_seed)
+        data = compute_references(task, evaluation, teacher, settings, stiffness=self.config.stiffness,
+                                  step_scale=self.config.step_scale)
+        rows = [{"task": task.name, "coupling": self.config.retention_key, "reference": name, "episode": episode,
+                 "similarity": float(data[f"{name}_similarity"][episode]), "distance": float(data[f"{name}_distance"][episode])}
+                for name in REFERENCE_NAMES for episode in range(len(trials))]
+        write_reference_table(path, rows)
+        return True
 
     def complete_trials(self) -> list[pa.Table]:
         """The tables of every complete trial, sessions in order, trials in order."""

@@ -63,6 +63,7 @@ def prepare_play(config: PlayConfig, out: Path, learner: str, teacher_code: str 
     folder.open()
     teacher_name = teacher_code if config.mode == "pair" else str(config.teacher)
     plan = trial_plan(config, task)
+    folder.write_references(task, plan, teacher)
     name, ended = folder.new_session(learner, teacher_name or "", "connected" if config.mode == "pair" else config.condition,
                                      len(plan))
     subjects = Subjects(teacher=teacher_name or "", learner=learner, session=name, pair=config.mode == "pair")
