@@ -110,7 +110,7 @@ def test_figures_have_unit_zero_and_reference_lines(both):
     assert [t.get_text() for t in fig.axes[1].get_xticklabels()] == ["0", "1", "2", "3"]
     horizontal = [line for line in top.get_lines() if list(line.get_xdata()) == [0, 1] and line.get_linestyle() != "-"]
     assert sorted(round(float(line.get_ydata()[0]), 2) for line in horizontal) == [0.11, 0.42, 0.87]
-    labels = [t.get_text() for t in top.get_legend().get_texts()]
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]  # the legend sits below the panels
     assert "motionless path" in labels and "teacher's own path" in labels
 
 

@@ -108,7 +108,7 @@ def _config(algo: str, units: int, **table):
 
     return LearnerRunConfig.model_validate(
         {"teacher": "oracle", "learners": 1, "units": units, "steps_per_unit": 40, "algo": algo, "conditions": ["connected"],
-         algo: table}
+         "engine": "sb3", algo: table}  # the SB3 chains write the logs (the batched engine: not yet)
     )
 
 
