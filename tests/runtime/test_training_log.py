@@ -158,3 +158,22 @@ def test_logging_changes_no_number_of_the_training(algo, table):
     assert sorted(states[0]) == sorted(states[1])
     for name, tensor in states[0].items():
         assert torch.equal(tensor, states[1][name]), name
+
+
+def test_scalar_events_of_free_form_metrics(tmp_path):
+    pytest.importorskip("tensorboard")
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    from conbots_cli.runtime.training_log import ScalarEvents
+
+    events = ScalarEvents(tmp_path / "tb", tag_prefix="teacher/")
+    for i in (1, 2, 3):
+        events.write({"iteration": i, "timesteps": 10 * i, "kl": 0.01 * i, "note": "x", "nan": float("nan")}, 10 * i)
+    events.close()
+    resumed = ScalarEvents(tmp_path / "tb", purge_step=21, tag_prefix="teacher/")  # iteration 3 redone
+    resumed.write({"kl": 0.5}, 30)
+    resumed.close()
+    accumulator = EventAccumulator(str(tmp_path / "tb"))
+    accumulator.Reload()
+    assert accumulator.Tags()["scalars"] == ["teacher/kl"]
+    assert [(e.step, round(e.value, 3)) for e in accumulator.Scalars("teacher/kl")] == [(10, 0.01), (20, 0.02), (30, 0.5)]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 from pathlib import Path
 
@@ -224,6 +225,8 @@ def test_small_run_writes_snapshots_metrics_and_a_loadable_teacher(tmp_path: Pat
     for key in ("d_expert_accuracy", "d_generator_accuracy", "gail_reward_mean", "tracking_similarity", "kl"):
         assert all(np.isfinite(line[key]) for line in lines), key
     assert [p.name for p in result.snapshot_dirs] == ["01", "02", "03"]
+    if importlib.util.find_spec("tensorboard") is not None:  # the metrics as TensorBoard events too
+        assert list((out / "tensorboard").glob("events.out.tfevents.*"))
     teacher = load_teacher(out / "teacher")
     card = teacher.card
     assert card["modality"] == "HH" and card["stiffness"] == [1.8, 1.8]

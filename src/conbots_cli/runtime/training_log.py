@@ -17,6 +17,7 @@ TensorBoard: when ``tensorboard`` is importable (``pip install 'conbots[tensorbo
 scalar ``<tag_prefix><column>`` with global step ``steps`` (through
 ``torch.utils.tensorboard.SummaryWriter``). On resume the writer is opened with ``purge_step`` =
 the first step after the kept rows, so TensorBoard hides the events of the dropped rows.
+:class:`ScalarEvents` writes free-form metric dicts the same way (the teacher's iterations).
 
 Learner columns (:data:`LEARNER_COLUMNS`; H11a's batched A2C and the SB3 learners write the same
 names; a value an algorithm does not have is left empty):
@@ -219,6 +220,39 @@ class TrainingLog:
         self.close()
 
 
+class ScalarEvents:
+    """TensorBoard scalars of free-form metric dicts (the teacher's per-iteration metrics), written
+    only when ``tensorboard`` is installed (else every call does nothing).
+
+    ``purge_step``: on resume, the first step after the kept iterations; TensorBoard then hides the
+    events a crashed run wrote past it, as :class:`TrainingLog` drops their rows.
+    """
+
+    def __init__(self, folder: str | os.PathLike[str], purge_step: int | None = None, tag_prefix: str = "") -> None:
+        self._writer = None
+        self._prefix = tag_prefix
+        if tensorboard_available():
+            from torch.utils.tensorboard import SummaryWriter  # optional: needs the tensorboard extra
+
+            Path(folder).mkdir(parents=True, exist_ok=True)
+            self._writer = SummaryWriter(log_dir=str(folder), purge_step=purge_step)
+
+    def write(self, metrics: Mapping[str, Any], step: int) -> None:
+        """One scalar per finite numeric entry of ``metrics`` (axis keys skipped) at ``step``."""
+        if self._writer is None:
+            return
+        for key, value in metrics.items():
+            if key in AXIS_COLUMNS or isinstance(value, (str, bool)) or not isinstance(value, (int, float)):
+                continue
+            if math.isfinite(float(value)):
+                self._writer.add_scalar(self._prefix + key, float(value), int(step))
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+
+
 def read_training_log(path: str | os.PathLike[str]) -> dict[str, list[float]]:
     """The columns of a training log as lists of floats (empty cells are NaN; a torn last line is
     skipped). ``{}`` for a missing or empty file."""
@@ -247,6 +281,7 @@ __all__ = [
     "LEARNER_COLUMNS",
     "LOG_FILE",
     "ROW_STEPS",
+    "ScalarEvents",
     "TENSORBOARD_DIR",
     "TrainingLog",
     "read_training_log",

@@ -18,6 +18,7 @@ from typing import Any
 from conbots_cli.data.expert import ExpertDataset
 from conbots_cli.runtime.io import write_text_atomic
 from conbots_cli.runtime.run_folder import FolderMessages, RunFolder, differences, flatten
+from conbots_cli.runtime.training_log import TENSORBOARD_DIR, ScalarEvents
 from conbots_cli.runtime.versions import package_versions
 from conbots_cli.teachers.files import load_teacher, save_teacher
 from conbots_cli.teachers.policies import MlpTeacher
@@ -148,6 +149,9 @@ def train_teacher(
     metrics = _read_metrics(metrics_path, trainer.iteration)
     write_text_atomic(metrics_path, "".join(json.dumps(entry) + "\n" for entry in metrics))
 
+    # TensorBoard events beside metrics.jsonl when the extra is installed (step = timesteps)
+    events = ScalarEvents(out / TENSORBOARD_DIR, purge_step=int(metrics[-1].get("timesteps", 0)) + 1 if metrics else 0,
+                          tag_prefix="teacher/")
     with open(metrics_path, "a", encoding="utf-8") as stream:
         while trainer.iteration < config.iterations:
             iteration_metrics = trainer.run_iteration(on_rollout)
@@ -156,6 +160,7 @@ def train_teacher(
             metrics.append(iteration_metrics)
             stream.write(json.dumps(iteration_metrics) + "\n")
             stream.flush()
+            events.write(iteration_metrics, int(iteration_metrics.get("timesteps", trainer.iteration)))
             if trainer.iteration in schedule:
                 index = schedule.index(trainer.iteration) + 1
                 directory = snapshot_dir(out, index)
@@ -164,6 +169,7 @@ def train_teacher(
                 save_training_state(trainer, directory)
             if on_iteration is not None:
                 on_iteration(iteration_metrics)
+    events.close()
 
     return TrainingResult(
         teacher_dir=_write_final(out, len(schedule)),
