@@ -37,7 +37,9 @@ LEARNERS, UNITS, STEPS, EPISODES = 3, 3, 150, 6
 FIGURES = ("learning-curves-fc.png", "learning-curves-wesl.png", "wesl.png",  # the retention test's
            "learning-curves-fc-guided.png", "learning-curves-wesl-guided.png", "wesl-guided.png",
            # H3's Kaplan-Meier curves (sections/hypotheses.py), retention (coupling none) and guided
-           "km-fc-LH-none.png", "km-wesl-LH-none.png", "km-fc-LH-teacher.png", "km-wesl-LH-teacher.png")
+           "km-fc-LH-none.png", "km-wesl-LH-none.png", "km-fc-LH-teacher.png", "km-wesl-LH-teacher.png",
+           # the appendix's training curves: the run's training.csv logs (both engines write them)
+           "training-learners.png")
 
 
 @pytest.fixture(scope="module")
