@@ -20,11 +20,16 @@ websockets = pytest.importorskip("websockets")
 from conbots_cli.play.folder import read_trial  # noqa: E402
 
 
-def start_play(out: Path, *extra: str) -> tuple[subprocess.Popen, str, str]:
+def ignore_sigint() -> None:
+    """As a shell without job control starts a background command: SIGINT ignored."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def start_play(out: Path, *extra: str, sigint_ignored: bool = False) -> tuple[subprocess.Popen, str, str]:
     command = [sys.executable, "-m", "conbots_cli.cli", "play", "--out", str(out), "--participant", "P09",
                "--no-browser", "--port", "0", "--step-rate", "60", *extra]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                               env={**os.environ, "COLUMNS": "200"})
+                               env={**os.environ, "COLUMNS": "200"}, preexec_fn=ignore_sigint if sigint_ignored else None)
     deadline = time.monotonic() + 60
     lines = []
     assert process.stdout is not None
@@ -40,9 +45,13 @@ def start_play(out: Path, *extra: str) -> tuple[subprocess.Popen, str, str]:
     raise AssertionError("no URL printed: " + "".join(lines))
 
 
-def test_ctrl_c_mid_trial_writes_it_incomplete(tmp_path: Path):
+@pytest.mark.parametrize("sigint_ignored", [False, True], ids=["foreground", "inherited-ignored"])
+def test_ctrl_c_mid_trial_writes_it_incomplete(tmp_path: Path, sigint_ignored: bool):
+    """Also when the process inherited SIGINT ignored (a background job of a script or CI): the
+    Ctrl-C that uvicorn captured still ends the command with 130."""
     out = tmp_path / "study"
-    process, url, _ = start_play(out, "--units", "1", "--trials", "1", "--retention", "0", "--no-baseline")
+    process, url, _ = start_play(out, "--units", "1", "--trials", "1", "--retention", "0", "--no-baseline",
+                                 sigint_ignored=sigint_ignored)
     assert url.startswith("http://127.0.0.1:") and "token=" in url
     socket_url = url.replace("http://", "ws://").replace("/?", "/ws?")
 

@@ -8,6 +8,7 @@ thread (:func:`start_in_thread`).
 
 from __future__ import annotations
 
+import signal
 import threading
 import time
 from dataclasses import dataclass, field
@@ -94,7 +95,15 @@ def _stop_soon(server: uvicorn.Server, delay: float = 0.3) -> None:
 
 def serve_play(prepared: PreparedPlay) -> None:
     """Serve until the session ends or Ctrl-C (uvicorn's graceful shutdown writes a running trial
-    as incomplete). A Ctrl-C is re-raised by uvicorn as ``KeyboardInterrupt`` after the shutdown."""
+    as incomplete). A Ctrl-C is re-raised by uvicorn as ``KeyboardInterrupt`` after the shutdown.
+
+    uvicorn restores the SIGINT handler it found and re-raises the captured signal through it. A
+    process started in the background by a shell without job control (``conbots play … &`` in a
+    script, CI) inherits SIGINT *ignored*, and Python then installs no ``KeyboardInterrupt``
+    handler: the re-raised Ctrl-C would be lost and the command would exit 0. So Python's default
+    handler is put in place first."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     prepared.server.run(sockets=[prepared.sock])
 
 
