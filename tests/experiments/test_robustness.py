@@ -392,3 +392,21 @@ def test_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert one_error_line(capsys) == "error: --episodes 'fc': expected TASK=COUNT pairs, e.g. fc=50,wesl=26"
     assert main([*args[:-2], "--executor", "local", "--address", "auto"]) == 2
     assert one_error_line(capsys) == "error: --address 'auto' is only for --executor ray"
+
+
+def test_the_sweeps_heat_map_is_the_reports_one_panel_per_noise_type():
+    """``robustness.png`` is drawn by the report's heat map (one panel per noise type, significance
+    marks), not a second layout with σ and radius on one axis."""
+    from conbots_cli.experiments.robustness.render import heatmap_figure
+
+    rows = [
+        {"task": task, "noise_type": kind, "noise_level": level, "unit": unit,
+         "improvement": 0.1 if kind == "normal" else -0.05, "p_value": 0.004}
+        for task in ("fc", "wesl") for kind in ("normal", "uniform") for level in (4.0, 6.0) for unit in (4, 5)
+    ]
+    fig = heatmap_figure({"rows": rows, "config": {"levels": [4, 6], "noise_types": ["normal", "uniform"]}, "summary": {}})
+    panels = [ax for ax in fig.axes if ax.get_title()]
+    assert [ax.get_title() for ax in panels] == ["normal noise", "uniform noise"]
+    texts = [t.get_text() for t in panels[0].texts]
+    assert texts.count("+0.10\n**") == 4  # 2 tasks × 2 levels, the mark of p = 0.004
+    assert "4, 5" in fig._suptitle.get_text()

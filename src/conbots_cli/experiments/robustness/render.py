@@ -20,6 +20,7 @@ from conbots_cli.experiments.robustness.config import Cell, level_text
 from conbots_cli.experiments.robustness.config import CONDITION_TITLES, OUTPUT_STEM, SCORES_FILES, RobustnessConfig
 from conbots_cli.experiments.robustness.folder import SweepLayout
 from conbots_cli.experiments.robustness.tables import rows_csv
+from conbots_cli.reporting.robustness_figure import robustness_heatmap
 
 
 def _fmt(value: float, spec: str = ".3f") -> str:
@@ -116,55 +117,13 @@ def summary_lines(summary: Mapping[str, Any], paper: Mapping[str, Any] | None = 
 
 
 def heatmap_figure(tables: Mapping[str, Any]) -> Any:
-    """A matplotlib figure: per task, the improvement (mean over the reported units) over noise
-    type (rows) × noise level (columns), annotated; green = connected better, pink = worse."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib.figure import Figure
-
-    config = tables["config"]
-    levels = sorted(float(v) for v in config["levels"])
-    types = list(config["noise_types"])
-    task_names = list(tables["summary"])
-    grids = {}
-    for task in task_names:
-        grid = np.full((len(types), len(levels)), np.nan)
-        for i, noise_type in enumerate(types):
-            for j, level in enumerate(levels):
-                values = [
-                    float(row["improvement"])
-                    for row in tables["rows"]
-                    if row["task"] == task and row["noise_type"] == noise_type and float(row["noise_level"]) == level
-                ]
-                finite = [value for value in values if math.isfinite(value)]
-                if finite:
-                    grid[i, j] = float(np.mean(finite))
-        grids[task] = grid
-    finite_all = np.concatenate([grid[np.isfinite(grid)] for grid in grids.values()]) if grids else np.array([])
-    limit = float(np.max(np.abs(finite_all))) if finite_all.size else 1.0
-    limit = limit or 1.0
-    fig = Figure(figsize=(1.4 + 1.5 * len(levels) * len(task_names), 1.6 + 0.7 * len(types)), dpi=110, layout="constrained")
-    axes = fig.subplots(1, len(task_names), squeeze=False)[0]
-    image = None
-    units = ", ".join(str(unit) for unit in config["report_units"])
-    for ax, task in zip(axes, task_names):
-        grid = grids[task]
-        image = ax.imshow(grid, cmap="PiYG", vmin=-limit, vmax=limit, aspect="auto")
-        ax.set_xticks(range(len(levels)), [level_text(level) for level in levels])
-        ax.set_yticks(range(len(types)), types)
-        ax.set_xlabel("noise level (σ or radius)")
-        ax.set_ylabel("noise type")
-        ax.set_title(f"{task.upper()}: improvement at units {units}")
-        for i in range(len(types)):
-            for j in range(len(levels)):
-                value = grid[i, j]
-                text = "–" if not math.isfinite(value) else f"{value:+.2f}"
-                dark = math.isfinite(value) and abs(value) > 0.6 * limit
-                ax.text(j, i, text, ha="center", va="center", fontsize=9, color="white" if dark else "black")
-    if image is not None:
-        fig.colorbar(image, ax=list(axes), label="connected − not connected\n(similarity points)")
-    return fig
+    """The sweep's heat map: the report's figure (:func:`conbots_cli.reporting.robustness_figure.
+    robustness_heatmap`: one panel per noise type, task × noise level, the improvement averaged over
+    the reported units, significance marks), drawn from the tables' rows, so ``robustness.png`` and
+    ``report --robustness`` show the same picture."""
+    rows = list(tables["rows"])
+    units = sorted({int(row["unit"]) for row in rows})
+    return robustness_heatmap(rows, units)
 
 
 def write_scores(layout: SweepLayout, config: RobustnessConfig, results: Mapping[Cell, Mapping[str, Any]]) -> list[Path]:
@@ -222,7 +181,7 @@ def write_tables(layout: SweepLayout, tables: Mapping[str, Any], rows: Sequence[
     write_text_atomic(md_path, markdown(tables, png_path.name))
     fig = heatmap_figure(tables)
     with atomic_path(png_path, suffix=".png") as temporary:
-        fig.savefig(temporary, format="png", metadata={"Software": None})
+        fig.savefig(temporary, format="png", metadata={"Software": None}, bbox_inches="tight")
     return [json_path, csv_path, md_path, png_path]
 
 
