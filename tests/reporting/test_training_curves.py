@@ -113,3 +113,14 @@ def test_report_appendix_embeds_the_training_figures(tmp_path):
     bare.mkdir()
     blocks = training_appendix(bare, tmp_path / "figures2")
     assert not any(isinstance(b, Image) for b in blocks) and isinstance(blocks[-1], Bullets)
+
+
+def test_a_log_with_one_plotted_column_draws_one_panel():
+    """One panel in a 1 × 2 grid: the empty slot hidden, the x axis labelled (this indexed a row
+    above the only one before the grid's finishing was shared with the teacher's figure)."""
+    from conbots_cli.reporting.training_curves import learner_curves_figure
+
+    fig = learner_curves_figure({(0, "alone"): {"steps": [5, 10, 15], "reward": [0.1, 0.2, 0.3]}})
+    visible = [ax for ax in fig.axes if ax.get_visible()]
+    assert len(fig.axes) == 2 and len(visible) == 1
+    assert visible[0].get_xlabel() == "environment steps trained (per learner)"

@@ -20,7 +20,7 @@ spends itself on the rare bonuses.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -43,7 +43,7 @@ def transform_rewards(rewards: ArrayLike, transform: RewardTransform) -> NDArray
     raise ValueError(f"reward_transform {transform!r}: expected 'none' or 'negative-distance'")
 
 
-def wrap_env(env, transform: RewardTransform):  # type: ignore[no-untyped-def]
+def wrap_env(env: Any, transform: RewardTransform) -> Any:
     """``env`` itself for ``"none"``, else a gymnasium ``TransformReward`` wrapper applying
     :func:`transform_rewards` to every step's reward (the SB3 engines' path)."""
     if transform == "none":

@@ -23,6 +23,7 @@ import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -150,6 +151,20 @@ def _median_curve(curves: Sequence[tuple[np.ndarray, np.ndarray]]) -> tuple[np.n
     return curves[0][0][:length], median
 
 
+def _finish_grid(axes: Any, used: int, xlabel: str) -> None:
+    """Hide the unused panels of the ``(nrows, ncols)`` grid ``axes`` after its first ``used``, and
+    label the x axis under every bottom panel: the last row's, and, when the last row is not full,
+    the panel above its empty slot (its ticks shown, the axes are shared)."""
+    nrows, ncols = len(axes), len(axes[0])
+    for index in range(used, nrows * ncols):
+        axes[index // ncols][index % ncols].set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel(xlabel, fontsize=8)
+    if used % ncols and nrows > 1:
+        axes[-2][-1].xaxis.set_tick_params(labelbottom=True)
+        axes[-2][-1].set_xlabel(xlabel, fontsize=8)
+
+
 def learner_curves_figure(logs: Mapping[tuple[int, str], Mapping[str, Sequence[float]]], *,
                           steps_per_unit: int | None = None, rows: int = SMOOTH_ROWS) -> Figure:
     """The learners' training curves (module docstring). ``logs[(learner, condition)]`` are the
@@ -191,13 +206,7 @@ def learner_curves_figure(logs: Mapping[tuple[int, str], Mapping[str, Sequence[f
         ax.set_title(title, fontsize=9)
         ax.tick_params(labelsize=8)
         ax.grid(alpha=0.3)
-    for index in range(len(panels), nrows * ncols):
-        axes[index // ncols][index % ncols].set_visible(False)
-    for ax in axes[-1]:
-        ax.set_xlabel("environment steps trained (per learner)", fontsize=8)
-    if len(panels) % ncols:
-        axes[-2][-1].xaxis.set_tick_params(labelbottom=True)
-        axes[-2][-1].set_xlabel("environment steps trained (per learner)", fontsize=8)
+    _finish_grid(axes, len(panels), "environment steps trained (per learner)")
     axes[0][0].legend(fontsize=7, loc="best", framealpha=0.9)
     units = f"; dotted lines: ends of game units of {steps_per_unit} steps" if steps_per_unit else ""
     fig.suptitle(f"Learners' training: thin lines one learner, bold the median; running mean over {rows} log rows{units}",
@@ -237,13 +246,7 @@ def teacher_curves_figure(metrics: Sequence[Mapping[str, float]]) -> Figure:
         ax.set_title(title, fontsize=9)
         ax.tick_params(labelsize=8)
         ax.grid(alpha=0.3)
-    for index in range(len(panels), nrows * ncols):
-        axes[index // ncols][index % ncols].set_visible(False)
-    for ax in axes[-1]:
-        ax.set_xlabel("teacher training timesteps", fontsize=8)
-    if len(panels) % ncols and nrows > 1:
-        axes[-2][-1].xaxis.set_tick_params(labelbottom=True)
-        axes[-2][-1].set_xlabel("teacher training timesteps", fontsize=8)
+    _finish_grid(axes, len(panels), "teacher training timesteps")
     fig.suptitle(f"Teacher's training: one point per iteration ({len(rows)} iterations)", fontsize=10)
     fig.tight_layout()
     return fig
