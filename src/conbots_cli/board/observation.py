@@ -60,7 +60,8 @@ def decode_exact(observations: ArrayLike) -> BoardPositions:
     Board positions are multiples of 0.01 (the physics rounds them), so rounding 60·obs undoes the
     float32 observation's error (~1e−6) and gives the positions exactly.
     """
-    board = np.round(np.asarray(observations, dtype=np.float64) * BOARD_SIZE, DECIMALS)
+    board = np.asarray(observations, dtype=np.float64) * BOARD_SIZE
+    board.round(DECIMALS, out=board)  # np.round's own call, without its wrapper
     return BoardPositions(board[..., TEACHER], board[..., LEARNER], board[..., TARGET])
 
 

@@ -15,6 +15,15 @@ the reference dynamics):
 * the spring: F_T = k_T·(Λ − Υ)/100 on the teacher, F_L = k_L·(Υ − Λ)/100 on the learner, from the
   positions before the move; Υ ← Υ + F_T + a_T and Λ ← Λ + (F_L + a_L)·c;
 * learner reward: 1/d + 15·[d < 1.5] with d = ‖Ψ̃ − Λ‖ (+ 50‖F_L‖ when connected).
+
+Speed: a population board steps these functions on small arrays (n ≈ 20) millions of times, where
+numpy's Python-level wrappers cost more than the arithmetic. So clipping is written
+``np.minimum(np.maximum(x, low), high)`` (what ``np.clip`` computes for floats, NaN included:
+bit for bit, tested), rounding ``ndarray.round`` (what ``np.round`` calls) and a row's length
+``sqrt(x₀² + x₁²)`` (``np.linalg.norm(axis=-1)`` computes ``sqrt(add.reduce(x·x))`` for real
+arrays, which for two squares is that one addition); the move clips and rounds teacher and
+learner in one call. ``tests/board/test_physics_fast.py`` holds every rewritten helper to the
+plain formula.
 """
 
 from __future__ import annotations
@@ -23,7 +32,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
 
@@ -99,19 +108,34 @@ def resolve_stiffness(
     return MODALITIES[name]
 
 
+def _clip(values: ArrayLike, low: float, high: float) -> FloatArray:
+    """``np.clip(values, low, high)`` without its Python wrapper (module docstring)."""
+    return np.minimum(np.maximum(values, low), high)
+
+
+def _row_norm(vectors: ArrayLike) -> FloatArray:
+    """``np.linalg.norm(vectors, axis=-1)`` of real float vectors ``(…, 2)``: numpy computes
+    sqrt(add.reduce(x·x, axis=-1)), which over two squares (≥ +0) is one addition."""
+    x = np.asarray(vectors)
+    if x.dtype.kind != "f" or x.ndim == 0 or x.shape[-1] != 2:
+        return np.linalg.norm(x, axis=-1)
+    squares = x * x
+    return np.sqrt(squares[..., 0] + squares[..., 1])
+
+
 def clip_round_agents(positions: FloatArray) -> FloatArray:
     """Clip teacher or learner positions ``(n, 2)`` to [3, 57] and round to 2 decimals."""
-    return np.round(np.clip(positions, AGENT_LOW, AGENT_HIGH), DECIMALS)
+    return _clip(positions, AGENT_LOW, AGENT_HIGH).round(DECIMALS)
 
 
 def clip_round_targets(positions: FloatArray) -> FloatArray:
     """Clip target or noisy-target positions ``(n, 2)`` to [4, 56] and round to 2 decimals."""
-    return np.round(np.clip(positions, TARGET_LOW, TARGET_HIGH), DECIMALS)
+    return _clip(positions, TARGET_LOW, TARGET_HIGH).round(DECIMALS)
 
 
 def clip_actions(actions: FloatArray) -> FloatArray:
     """Clip actions ``(n, 2)`` (board units per step) to the action box [−2, 2]."""
-    return np.clip(np.asarray(actions, dtype=np.float64), -ACTION_LIMIT, ACTION_LIMIT)
+    return _clip(np.asarray(actions, dtype=np.float64), -ACTION_LIMIT, ACTION_LIMIT)
 
 
 Connected = bool | NDArray[np.bool_]
@@ -129,8 +153,10 @@ def spring_forces(
     when not connected (per pair when ``connected`` is an ``(n,)`` array).
     """
     if isinstance(connected, np.ndarray):
-        f_t, f_l = spring_forces(teacher, learner, stiffness, True)
-        mask = connected.astype(bool)[:, None]
+        diff = np.asarray(learner, dtype=np.float64) - np.asarray(teacher, dtype=np.float64)
+        mask = connected.astype(bool, copy=False)[:, None]
+        f_t = stiffness.teacher * diff / STIFFNESS_SCALE
+        f_l = -stiffness.learner * diff / STIFFNESS_SCALE
         return np.where(mask, f_t, 0.0), np.where(mask, f_l, 0.0)
     if not connected:
         zeros = np.zeros_like(np.asarray(teacher, dtype=np.float64))
@@ -154,12 +180,33 @@ def move_pair(
     positions ``(n, 2)`` clipped to [3, 57] and rounded, and the spring force ``(n, 2)`` that acted
     on the learner (zero when not connected). ``step_scale`` is the learner's mitigation factor c.
     """
-    a_t = clip_actions(teacher_action)
-    a_l = clip_actions(learner_action)
+    return _move_clipped(
+        teacher, learner, clip_actions(teacher_action), clip_actions(learner_action), stiffness, connected, step_scale
+    )
+
+
+def _move_clipped(
+    teacher: FloatArray,
+    learner: FloatArray,
+    teacher_action: FloatArray,
+    learner_action: FloatArray,
+    stiffness: Stiffness,
+    connected: Connected,
+    step_scale: float,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`move_pair` for float64 actions ``(n, 2)`` already inside the action box."""
     f_t, f_l = spring_forces(teacher, learner, stiffness, connected)
-    new_teacher = clip_round_agents(teacher + f_t + a_t)
-    new_learner = clip_round_agents(learner + (f_l + a_l) * step_scale)
-    return new_teacher, new_learner, f_l
+    new_teacher = teacher + f_t + teacher_action
+    moved = f_l + learner_action
+    if not (type(step_scale) is float and step_scale == 1.0):  # x·1.0 = x exactly: skip the call
+        moved = moved * step_scale
+    new_learner = learner + moved
+    if new_teacher.shape != new_learner.shape or new_teacher.ndim != 2:
+        return clip_round_agents(new_teacher), clip_round_agents(new_learner), f_l
+    # one clip and round for both (elementwise: the same numbers, half the numpy calls)
+    both = clip_round_agents(np.concatenate((new_teacher, new_learner)))
+    count = new_teacher.shape[0]
+    return both[:count], both[count:], f_l
 
 
 def noise_offsets(
@@ -218,14 +265,14 @@ def learner_reward(
     move. d = max(‖Ψ̃ − Λ‖, 1e−12), plus 50·‖F_L‖ when connected (the reach test uses the plain
     distance).
     """
-    distance = np.linalg.norm(np.asarray(seen_target) - np.asarray(learner), axis=-1)
+    distance = _row_norm(np.asarray(seen_target) - np.asarray(learner))
     reached = distance < REACH_RADIUS
     distance = np.maximum(distance, MIN_DISTANCE)
     if isinstance(connected, np.ndarray):
         # d + 0.0 = d exactly: the unconnected rows get the unconnected formula's numbers
-        distance = distance + np.where(connected, FORCE_PENALTY * np.linalg.norm(learner_force, axis=-1), 0.0)
+        distance = distance + np.where(connected, FORCE_PENALTY * _row_norm(learner_force), 0.0)
     elif connected:
-        distance = distance + FORCE_PENALTY * np.linalg.norm(learner_force, axis=-1)
+        distance = distance + FORCE_PENALTY * _row_norm(learner_force)
     return 1.0 / distance + REACH_BONUS * reached
 
 
@@ -245,7 +292,8 @@ def heuristic_learner_action(
 
 def initial_positions(n: int) -> tuple[FloatArray, FloatArray]:
     """Teacher and learner positions at reset, ``(n, 2)`` each: both at the centre (30, 30)."""
-    centre = np.tile(np.asarray(BOARD_CENTRE, dtype=np.float64), (n, 1))
+    centre = np.empty((n, 2))
+    centre[:] = BOARD_CENTRE
     return centre, centre.copy()
 
 
@@ -303,11 +351,35 @@ def step_pairs(
     learner's reward against the Ψ̃ it saw; 5. the target moves to ``next_targets`` ``(n, 2)`` and
     is seen through the fresh noise ``next_offsets`` ``(n, 2)`` (see :func:`noise_offsets`).
     """
-    teacher, learner, force = move_pair(
+    target = clip_round_targets(next_targets)
+    return advance_pairs(
+        state, clip_actions(teacher_action), clip_actions(learner_action), target, apply_noise(target, next_offsets),
+        stiffness=stiffness, connected=connected, step_scale=step_scale,
+    )
+
+
+def advance_pairs(
+    state: PairState,
+    teacher_action: FloatArray,
+    learner_action: FloatArray,
+    target: FloatArray,
+    seen_target: FloatArray,
+    *,
+    stiffness: Stiffness,
+    connected: Connected,
+    step_scale: float = 1.0,
+) -> StepResult:
+    """:func:`step_pairs` on inputs already prepared, for a caller that has them so (the batched
+    board, :mod:`conbots_cli.board.population`): float64 actions ``(n, 2)`` inside the action box
+    (:func:`clip_actions`), the next target ``(n, 2)`` clipped and rounded
+    (:func:`clip_round_targets`) and its view ``(n, 2)`` (:func:`apply_noise`): then the result is
+    bit for bit what :func:`step_pairs` gives for the raw actions, targets and offsets.
+    """
+    teacher, learner, force = _move_clipped(
         state.teacher, state.learner, teacher_action, learner_action, stiffness, connected, step_scale
     )
-    reward = learner_reward(state.seen_target, learner, force, connected)
-    target = clip_round_targets(next_targets)
-    seen = apply_noise(target, next_offsets)
-    new_state = PairState(teacher, learner, target, seen, state.step + 1)
+    # F_L is exactly +0.0 on unconnected rows (spring_forces), so d + 50·‖F_L‖ = d + 0.0 = d there:
+    # the per-row formula without the mask
+    reward = learner_reward(state.seen_target, learner, force, True if isinstance(connected, np.ndarray) else connected)
+    new_state = PairState(teacher, learner, target, seen_target, state.step + 1)
     return StepResult(new_state, reward, force, state.target, state.seen_target)
