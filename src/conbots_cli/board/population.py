@@ -1,9 +1,11 @@
 """N learner environments stepped together: the board of population-batched training.
 
 :class:`PopulationBoard` is N independent :class:`~conbots_cli.board.envs.LearnerEnv`'s in one
-object: one :func:`physics.step_pairs` call a step for all N (each pair's condition passed as an
-``(N,)`` mask when they differ), the teacher once per step for all N observations, and every
-learner's own random stream. Step ``i`` of learner ``n`` gives exactly what ``LearnerEnv`` with the
+object: one physics call a step for all N (:func:`physics.advance_pairs`, which is
+:func:`physics.step_pairs` on inputs prepared once: the actions clipped when they are checked, each
+episode's targets and noisy views clipped and rounded when it is drawn; each pair's condition
+passed as an ``(N,)`` mask when they differ), the teacher once per step for all N observations, and
+every learner's own random stream. Step ``i`` of learner ``n`` gives exactly what ``LearnerEnv`` with the
 same config, teacher, condition and seed gives (observations, rewards and truncations bit for bit;
 tested against N ``LearnerEnv``'s over full noisy episodes, connected and alone, FC and WESL).
 
@@ -119,12 +121,13 @@ class PopulationBoard:
         self.max_steps = None if max_steps is None else int(max_steps)
         self.teacher = self._check_teacher(teacher)
         self.teacher_rows = bool(teacher_rows) or not isinstance(self.teacher, BatchTeacher)
-        # one step_pairs call for everyone: the per-pair condition, or one bool when all share it
+        # one physics call for everyone: the per-pair condition, or one bool when all share it
         self._connected_arg: bool | NDArray[np.bool_] = bool(self.connected[0]) if (self.connected == self.connected[0]).all() else self.connected
         self._everyone = np.arange(count)
         self._rngs: list[np.random.Generator] = []
-        self._episodes = np.zeros((count, 2, 2))
-        self._offsets = np.zeros((count, 2, 2))
+        # row t of learner n's episode as the physics will see it: the target clipped and rounded
+        # (columns 0-1) and its noisy view (columns 2-3), computed once per episode
+        self._course = np.zeros((count, 2, 4))
         self._last_row = np.ones(count, dtype=np.int64)
         self._lengths = np.ones(count, dtype=np.int64)
         self.episode_steps = np.zeros(count, dtype=np.int64)
@@ -147,15 +150,15 @@ class PopulationBoard:
     # -- episodes ------------------------------------------------------------------------------
 
     def _store_episode(self, n: int, episode: FloatArray, offsets: FloatArray) -> None:
-        """Put learner ``n``'s new episode ``(T, 2)`` and noise offsets into the padded arrays."""
+        """Put learner ``n``'s new episode ``(T, 2)`` and noise offsets ``(T, 2)`` into the padded
+        course: each row's target and view as :func:`physics.step_pairs` would make them."""
         length = episode.shape[0]
-        if length > self._episodes.shape[1]:
-            grown = max(length, 2 * self._episodes.shape[1])
-            pad = ((0, 0), (0, grown - self._episodes.shape[1]), (0, 0))
-            self._episodes = np.pad(self._episodes, pad)
-            self._offsets = np.pad(self._offsets, pad)
-        self._episodes[n, :length] = episode
-        self._offsets[n, :length] = offsets
+        if length > self._course.shape[1]:
+            grown = max(length, 2 * self._course.shape[1])
+            self._course = np.pad(self._course, ((0, 0), (0, grown - self._course.shape[1]), (0, 0)))
+        targets = physics.clip_round_targets(episode)
+        self._course[n, :length, 0:2] = targets
+        self._course[n, :length, 2:4] = physics.apply_noise(targets, offsets)
         self._last_row[n] = length - 1
         self._lengths[n] = length if self.max_steps is None else min(length, self.max_steps)
         self.episode_steps[n] = 0
@@ -208,7 +211,8 @@ class PopulationBoard:
         return self.state
 
     def teacher_actions(self) -> FloatArray:
-        """The teacher's clipped actions ``(N, 2)`` for the current state (board units per step)."""
+        """The teacher's clipped actions ``(N, 2)`` for the current state (board units per step);
+        ``ValueError`` when the teacher answers with NaN or infinite values."""
         observations = self.teacher_observations()
         if self.teacher_rows:
             answers = [np.asarray(self.teacher(row), dtype=np.float64) for row in observations]
@@ -226,22 +230,24 @@ class PopulationBoard:
         learner_actions = _finite_actions(actions, self.count, "learner")
         teacher_actions = self.teacher_actions()
         rows = np.minimum(self.episode_steps + 1, self._last_row)
-        next_targets, next_offsets = self._episodes[self._everyone, rows], self._offsets[self._everyone, rows]
-        result = physics.step_pairs(
-            state, teacher_actions, learner_actions, next_targets, next_offsets,
+        ahead = self._course[self._everyone, rows]
+        # the actions are clipped and the course prepared: advance_pairs is step_pairs without redoing it
+        result = physics.advance_pairs(
+            state, teacher_actions, learner_actions, ahead[:, 0:2], ahead[:, 2:4],
             stiffness=self.stiffness, connected=self._connected_arg, step_scale=self.step_scale,
         )
         self.state = result.state
-        rewards = result.reward
         self.episode_steps += 1
         truncated = self.episode_steps >= self._lengths
         observations = self.observations()
-        final = observations.copy()
-        for n in np.flatnonzero(truncated):
-            self._new_episode(int(n))
         if truncated.any():
+            final = observations
+            for n in np.flatnonzero(truncated):
+                self._new_episode(int(n))
             observations = self.observations()
-        return observations, rewards, np.zeros(self.count, dtype=bool), truncated, final
+        else:
+            final = observations.copy()
+        return observations, result.reward, np.zeros(self.count, dtype=bool), truncated, final
 
     def close(self) -> None:
         """Nothing to release (for symmetry with gymnasium environments)."""
