@@ -32,10 +32,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from conbots_cli.runtime.jit import njit_cached
 from conbots_cli.tasks.hookspecs import Score
 
 FloatArray = NDArray[np.float64]
@@ -71,7 +71,7 @@ SHAPE_ROTATION_BOUNDS: tuple[float, float] = (-math.pi / 6.0, math.pi / 6.0)
 # --------------------------------------------------------------------------------------------
 
 
-@numba.njit(cache=True)
+@njit_cached()
 def _frechet_kernel(p: FloatArray, q: FloatArray) -> float:  # pragma: no cover - compiled
     """Discrete Fréchet distance of contiguous float64 curves ``p`` (n, d) and ``q`` (m, d).
 
