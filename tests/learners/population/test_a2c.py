@@ -147,8 +147,10 @@ def test_a_whole_unit_follows_sb3s_unit():
 def test_where_a_unit_leaves_sb3s_path_it_is_a_rounding_flip_of_the_board(monkeypatch):
     """The exact difference: the engines' actions differ by float rounding (≤ 1e-5 here); the board
     rounds positions to 2 decimals, so once in a while a position lands on the other side of a
-    rounding boundary (0.01 apart) and from there the two learners see different rollouts. For
-    learner 21 (alone) that first happens at step 78 of the unit; before it, every position is equal."""
+    rounding boundary (0.01 apart) and from there the two learners see different rollouts. Until
+    that step every position is equal. (Measured: learner 21, alone, flips at step 78 of the unit;
+    learner 22 follows SB3's positions through all 500 steps. Which step flips depends on the
+    last bits of the engines' arithmetic, so the test asserts what a flip is, not where.)"""
     from conbots_cli.board.envs import LearnerEnv
 
     logs: dict[str, list] = {"sb3": [], "batched": []}
@@ -161,14 +163,20 @@ def test_where_a_unit_leaves_sb3s_path_it_is_a_rounding_flip_of_the_board(monkey
         return out
 
     monkeypatch.setattr(LearnerEnv, "step", logged)
-    a2c.train_unit(sb3_model(21, "alone"), 80, 4, 8)
-    engine[0] = "batched"
-    BatchedA2C(CONFIG.a2c, [21]).train_unit(LoopBoard([make_env(CONFIG, "alone", OracleTeacher())]), 80, [4], [8])
-    first = next(i for i, (a, b) in enumerate(zip(logs["sb3"], logs["batched"])) if not np.array_equal(a[1], b[1]))
-    assert first == 77
-    for a, b in zip(logs["sb3"][: first + 1], logs["batched"][: first + 1]):
-        assert np.abs(a[0] - b[0]).max() < 1e-5  # the same actions up to float rounding
-    assert sorted(np.round(np.abs(logs["sb3"][first][1] - logs["batched"][first][1]), 6)) == [0.0, 0.01]
+    firsts = {}
+    for seed in (21, 22):
+        logs["sb3"], logs["batched"] = [], []
+        engine[0] = "sb3"
+        a2c.train_unit(sb3_model(seed, "alone"), 500, 4, 8)
+        engine[0] = "batched"
+        BatchedA2C(CONFIG.a2c, [seed]).train_unit(LoopBoard([make_env(CONFIG, "alone", OracleTeacher())]), 500, [4], [8])
+        assert len(logs["sb3"]) == len(logs["batched"]) == 500
+        firsts[seed] = first = next((i for i, (a, b) in enumerate(zip(logs["sb3"], logs["batched"])) if not np.array_equal(a[1], b[1])), None)
+        for a, b in zip(logs["sb3"][: 500 if first is None else first + 1], logs["batched"]):
+            assert np.abs(a[0] - b[0]).max() < 1e-5  # the same actions up to float rounding
+        if first is not None:
+            assert sorted(np.round(np.abs(logs["sb3"][first][1] - logs["batched"][first][1]), 6)) == [0.0, 0.01]
+    assert all(first is None or first >= 50 for first in firsts.values())
 
 
 def test_a_learner_alone_equals_the_same_learner_in_populations_bit_for_bit():

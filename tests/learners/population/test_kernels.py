@@ -1,0 +1,55 @@
+"""The batched A2C's compiled kernels against the torch calls they replace."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from conbots_cli.learners.population import kernels
+
+
+def test_clipped_rmsprop_is_torchs_clip_and_rmsprop():
+    """g · coef, then torch's RMSprop calls (mul_, addcmul_, sqrt, add_, addcdiv_): the same
+    running averages bit for bit (torch's addcmul is a fused multiply-add; the kernel rounds the
+    exact product once), the same parameters but for the last bit of a few: the kernel's √ is
+    correctly rounded, torch's vectorised one (SLEEF, ≤ 0.5001 ulp) not always."""
+    rng = np.random.default_rng(3)
+    count, sizes = 3, np.array([4096, 64, 6], dtype=np.int64)
+    offsets = np.concatenate([[0], np.cumsum(sizes * count)[:-1]]).astype(np.int64)
+    length = int((sizes * count).sum()) + 10  # a tail the kernel does not touch
+    params = rng.normal(size=length).astype(np.float32)
+    grads = rng.normal(size=length).astype(np.float32)
+    square_avg = (rng.random(length) * 1e-3).astype(np.float32)
+    coef = np.array([1.0, 0.25, 0.5], dtype=np.float32)
+    scale = np.ones(length, dtype=np.float32)
+    for offset, size in zip(offsets, sizes):
+        scale[offset : offset + size * count] = np.repeat(coef, size)
+    g = torch.from_numpy(grads * scale)
+    g[int((sizes * count).sum()):] = 0.0
+    want_avg = torch.from_numpy(square_avg.copy()).mul_(0.99).addcmul_(g, g, value=1 - 0.99)
+    want_params = torch.from_numpy(params.copy()).addcdiv_(g, want_avg.sqrt().add_(1e-5), value=-7e-4)
+    before, grads_before, averages_before = params.copy(), grads.copy(), square_avg.copy()
+    f32 = np.float32
+    kernels.clipped_rmsprop(params, grads, square_avg, coef, offsets, sizes, f32(0.99), f32(1 - 0.99), f32(1e-5), f32(-7e-4))
+    used = int((sizes * count).sum())
+    assert np.array_equal(grads, grads_before)
+    assert np.array_equal(params[used:], before[used:]) and np.array_equal(square_avg[used:], averages_before[used:])  # the tail untouched
+    assert np.array_equal(square_avg[:used], want_avg.numpy()[:used])
+    assert (params[:used] != want_params.numpy()[:used]).sum() <= 10  # of 12498
+    np.testing.assert_array_max_ulp(params[:used], want_params.numpy()[:used], maxulp=1)
+    root = np.sqrt(want_avg.numpy()[:used])  # numpy's √ is correctly rounded, as the kernel's
+    assert np.array_equal(params[:used], before[:used] + (f32(-7e-4) * g.numpy()[:used]) / (root + f32(1e-5)))
+
+
+def test_gradient_norms_of_a_written_out_buffer():
+    rng = np.random.default_rng(4)
+    sizes = np.array([7, 3, 12], dtype=np.int64)
+    count = 4
+    offsets = np.concatenate([[0], np.cumsum(sizes * count)[:-1]]).astype(np.int64)
+    grads = rng.normal(size=int((sizes * count).sum()) + 5).astype(np.float32)
+    out = np.zeros(count)
+    kernels.gradient_norms(grads, offsets, sizes, out)
+    for n in range(count):
+        numbers = np.concatenate([grads[o + n * s : o + (n + 1) * s] for o, s in zip(offsets, sizes)]).astype(np.float64)
+        assert out[n] == pytest.approx(np.sqrt((numbers**2).sum()), rel=1e-12)
