@@ -53,3 +53,21 @@ def test_gradient_norms_of_a_written_out_buffer():
     for n in range(count):
         numbers = np.concatenate([grads[o + n * s : o + (n + 1) * s] for o, s in zip(offsets, sizes)]).astype(np.float64)
         assert out[n] == pytest.approx(np.sqrt((numbers**2).sum()), rel=1e-12)
+
+
+def test_unit_shuffles_are_the_legacy_generators_permutations():
+    from conbots_cli.learners.population.a2c_rollout import unit_shuffles
+
+    for seed in (0, 1, 7, 2**31 - 1, 123456789):
+        for size, count in ((5, 300), (1, 3), (2, 40), (17, 25), (64, 4)):
+            generator = np.random.RandomState(seed)
+            expected = np.stack([generator.permutation(size) for _ in range(count)])
+            assert np.array_equal(unit_shuffles(seed, count, size), expected), (seed, size, count)
+
+
+def test_legacy_permutations_say_when_the_draws_run_out():
+    out = np.empty((10, 5), dtype=np.int64)
+    assert kernels.legacy_permutations(np.zeros(3, dtype=np.uint32), 5, out) == -1
+    raw = np.random.RandomState(0).randint(0, 2**32, size=200, dtype=np.uint32)
+    used = kernels.legacy_permutations(raw, 5, out)
+    assert 40 <= used <= 200

@@ -52,7 +52,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -65,6 +64,7 @@ from conbots_cli.errors import ConbotsError
 from conbots_cli.learners.a2c import OPTIMIZER_PREFIX, POLICY_PREFIX, A2CConfig
 from conbots_cli.learners.population import Board, LogSink, PopulationProgress
 from conbots_cli.learners.population.a2c_net import ForwardCache, GradientTerm, StackedActorCritic
+from conbots_cli.learners.population.a2c_rollout import Rollout, collect, unit_shuffles
 from conbots_cli.learners.population.kernels import a2c_batch, gae
 from conbots_cli.learners.protocol import LearnerState
 from conbots_cli.learners.seeds import seeded_generators
@@ -74,7 +74,6 @@ RMSPROP_ALPHA = 0.99
 """SB3 A2C's RMSprop α (fixed by SB3)."""
 LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 OBSERVATION_SPACE = spaces.Box(0.0, 1.0, shape=(6,), dtype=np.float32)
-ACTION_LIMIT = np.float32(physics.ACTION_LIMIT)
 ACTION_SPACE = spaces.Box(-physics.ACTION_LIMIT, physics.ACTION_LIMIT, shape=(2,), dtype=np.float32)
 
 
@@ -310,8 +309,8 @@ class BatchedA2C:
         """V of observations ``(N, 6)`` → ``(N,)`` float32 (a view of a scratch buffer, valid
         until the next call), without gradients."""
         scratch = self._value_scratch
-        x = torch.from_numpy(np.ascontiguousarray(observations, dtype=np.float32)).unsqueeze(1)
-        self.net.step_forward(x, [h[0] for h in scratch.hidden], scratch.heads[0])
+        scratch.observations[0] = observations
+        self.net.step_forward(scratch.step_inputs[0], scratch.step_hidden[0], scratch.step_heads[0])
         return scratch.heads.view(self.count, 2, self.net.actions)[:, 1, 0]
 
     # -- one unit ------------------------------------------------------------------------------
@@ -331,21 +330,22 @@ class BatchedA2C:
         rollouts = -(-int(steps) // n_steps)
         total = rollouts * n_steps
         noise = torch.stack([unit_noise(seed, total) for seed in torch_seeds], dim=1)  # (total, N, 2)
-        shufflers = [np.random.RandomState(int(seed)) for seed in torch_seeds]
+        shuffles = np.stack([unit_shuffles(seed, rollouts, n_steps) for seed in torch_seeds], axis=1)  # (rollouts, N, n_steps)
         observations = board.reset(env_seeds)
         starts = np.ones(count, dtype=bool)
         episode = np.zeros(count)  # running training-episode returns (for the log)
         rollout = Rollout.empty(n_steps, count, self.net)
         done = 0
-        for _ in range(rollouts):
-            observations, starts, dones = self._collect(board, rollout, observations, starts, noise[done : done + n_steps], done, progress)
+        for index in range(rollouts):
+            observations, starts, dones = collect(
+                self.net, board, rollout, observations, starts, noise[done : done + n_steps], self.params.gamma, self.values, done, progress,
+            )
             done += n_steps
             last_values = self.values(observations).numpy()
             returns, advantages = returns_and_advantages(
                 rollout.rewards, rollout.values, rollout.episode_starts, last_values, dones, self.params.gamma, self.params.gae_lambda,
             )
-            order = np.stack([shuffler.permutation(n_steps) for shuffler in shufflers])  # (N, n_steps)
-            stats = self._update_from_rollout(rollout, order, advantages, returns, with_stats=log is not None)
+            stats = self._update_from_rollout(rollout, shuffles[index], advantages, returns, with_stats=log is not None)
             if log is not None:
                 self._log_rows(log, rollout, returns, stats, episode, int(done))
         self.steps += total
@@ -382,42 +382,6 @@ class BatchedA2C:
             }
             row.update({key: float(values_[n]) for key, values_ in per_learner.items()})
             log(n, row)
-
-    def _collect(
-        self, board: Board, rollout: Rollout, observations: NDArray[np.float32], starts: NDArray[np.bool_],
-        noise: torch.Tensor, done: int, progress: PopulationProgress | None,
-    ) -> tuple[NDArray[np.float32], NDArray[np.bool_], NDArray[np.bool_]]:
-        """One rollout of ``len(noise)`` steps (SB3's ``collect_rollouts``) into ``rollout``
-        (overwritten): returns the next observations, episode starts and last dones."""
-        count = self.count
-        dones = np.zeros(count, dtype=bool)
-        with torch.no_grad():
-            # SB3's noise · (ones_like(mean) · exp(log_std)) + mean: the same numbers, the product taken once per rollout
-            scaled_noise = noise * self.net.params["log_std"].exp()
-        means = rollout.heads.view(-1, count, 2, self.net.actions)[:, :, 0]  # (n_steps, N, 2) views
-        for t in range(noise.shape[0]):
-            rollout.observations[t] = observations
-            self.net.step_forward(rollout.observation_tensor[t].unsqueeze(1), [h[t] for h in rollout.hidden], rollout.heads[t])
-            torch.add(scaled_noise[t], means[t], out=rollout.action_tensor[t])
-            clipped = rollout.clipped[t]
-            np.minimum(np.maximum(rollout.actions[t], -ACTION_LIMIT, out=clipped), ACTION_LIMIT, out=clipped)
-            new_observations, reward, terminated, truncated, final = board.step(clipped)
-            rewards = reward.astype(np.float32)
-            rollout.env_rewards[t] = rewards
-            bootstrap = truncated & ~terminated
-            if bootstrap.any():  # SB3's timeout bootstrap: reward += gamma * V(terminal observation)
-                with torch.no_grad():
-                    boosted = torch.from_numpy(rewards) + self.params.gamma * self.values(final)
-                rewards = np.where(bootstrap, boosted.numpy(), rewards)
-            rollout.rewards[t] = rewards
-            rollout.episode_starts[t] = starts
-            observations = np.asarray(new_observations, dtype=np.float32)
-            dones = terminated | truncated
-            rollout.dones[t] = dones
-            starts = dones
-            if progress is not None:
-                progress(done + t + 1)
-        return observations, starts, dones
 
     # -- state ---------------------------------------------------------------------------------
 
@@ -458,52 +422,6 @@ class BatchedA2C:
         self.optimizer_steps[index] = 0 if step is None else int(float(step))
         self.steps[index] = int(state.card.get("steps", 0))
         self.updates[index] = int(state.card.get("updates", 0))
-
-
-@dataclass
-class Rollout:
-    """The buffers of one rollout of N learners, ``n_steps`` long (SB3's ``RolloutBuffer`` with
-    one column per learner), reused from rollout to rollout. ``observations``, ``actions`` and
-    ``heads`` are numpy views of the torch tensors the forward pass writes into."""
-
-    observation_tensor: torch.Tensor
-    """``(n_steps, N, 6)`` float32: what each learner saw at each step."""
-    action_tensor: torch.Tensor
-    """``(n_steps, N, 2)``: the sampled actions, unclipped (SB3 stores them so)."""
-    hidden_tensor: torch.Tensor
-    """``(L, n_steps, 2N, H)``: every hidden layer's tanh output (fused rows)."""
-    heads: torch.Tensor
-    """``(n_steps, 2N, 2)``: the heads' outputs (row 2n: learner n's action means; 2n + 1, column 0: its value)."""
-    clipped: NDArray[np.float32]
-    """``(n_steps, N, 2)``: the actions clipped to the action box, as the board got them."""
-    rewards: NDArray[np.float32]
-    """``(n_steps, N)``: the rewards learned from (with SB3's timeout bootstrap)."""
-    env_rewards: NDArray[np.float32]
-    """``(n_steps, N)``: the board's rewards (for the log)."""
-    episode_starts: NDArray[np.float32]
-    dones: NDArray[np.bool_]
-
-    @classmethod
-    def empty(cls, n_steps: int, count: int, net: StackedActorCritic) -> Rollout:
-        zeros = np.zeros((n_steps, count), dtype=np.float32)
-        return cls(
-            torch.zeros(n_steps, count, net.inputs), torch.zeros(n_steps, count, net.actions),
-            torch.zeros(net.depth, n_steps, 2 * count, net.width), torch.zeros(n_steps, 2 * count, net.actions),
-            np.zeros((n_steps, count, net.actions), dtype=np.float32), zeros.copy(), zeros.copy(), zeros.copy(),
-            np.zeros((n_steps, count), dtype=bool),
-        )
-
-    def __post_init__(self) -> None:
-        self.observations: NDArray[np.float32] = self.observation_tensor.numpy()
-        self.actions: NDArray[np.float32] = self.action_tensor.numpy()
-        self.hidden: list[torch.Tensor] = list(self.hidden_tensor)
-        """One ``(n_steps, 2N, H)`` view of :attr:`hidden_tensor` per hidden layer."""
-
-    @property
-    def values(self) -> NDArray[np.float32]:
-        """``(n_steps, N)``: V of each observation (a strided view of :attr:`heads`)."""
-        steps, rows, actions = self.heads.shape
-        return self.heads.numpy().reshape(steps, rows // 2, 2, actions)[:, :, 1, 0]
 
 
 __all__ = ["BatchedA2C", "initial_policy", "returns_and_advantages", "unit_noise"]

@@ -14,7 +14,9 @@ product in float64, rounded once); ``√s + ε``; ``p + (−lr·g) / d``; the on
 square root, correctly rounded here while torch's vectorised one (SLEEF, ≤ 0.5001 ulp) is not
 always (tested). :func:`a2c_batch` is the A2C loss's gradient at the network's outputs, with
 the rollout's rows gathered in SB3's shuffled order: one call where numpy took about twenty on
-arrays of a hundred numbers. Every loop runs over one learner's numbers in a fixed order, so a learner's
+arrays of a hundred numbers. :func:`sample_actions` and :func:`record_step` are a rollout step's
+bookkeeping around the board, :func:`legacy_permutations` SB3's shuffles of a whole unit from one
+draw of the learner's generator (instead of a ``RandomState.permutation`` call per update). Every loop runs over one learner's numbers in a fixed order, so a learner's
 result does not depend on the others. :func:`gae` is SB3's advantage estimate in one call
 instead of ten numpy calls per rollout step.
 """
@@ -179,4 +181,65 @@ def a2c_batch(
         stats[n, 2] = entropy
 
 
-__all__ = ["a2c_batch", "clipped_rmsprop", "gae", "gradient_norms"]
+@njit_cached(error_model="numpy", boundscheck=False)
+def sample_actions(scaled_noise: NDArray[np.float32], heads: NDArray[np.float32], limit: np.float32, actions: NDArray[np.float32], clipped: NDArray[np.float32]) -> None:  # pragma: no cover - compiled
+    """One rollout step's actions: ``actions[n] ← scaled_noise[n] + heads[2n]`` (SB3's noise·σ +
+    μ, float32) and ``clipped`` ← them clipped to [−limit, limit]; arrays ``(N, A)``, ``heads``
+    ``(2N, A)``."""
+    for n in range(actions.shape[0]):
+        for k in range(actions.shape[1]):
+            a = scaled_noise[n, k] + heads[2 * n, k]
+            actions[n, k] = a
+            clipped[n, k] = min(max(a, -limit), limit)
+
+
+@njit_cached(error_model="numpy", boundscheck=False)
+def record_step(
+    reward: NDArray[np.float64], terminated: NDArray[np.bool_], truncated: NDArray[np.bool_], starts: NDArray[np.bool_],
+    env_rewards: NDArray[np.float32], rewards: NDArray[np.float32], episode_starts: NDArray[np.float32], dones: NDArray[np.bool_],
+) -> bool:  # pragma: no cover - compiled
+    """One rollout step's bookkeeping (SB3's ``collect_rollouts``), rows ``(N,)``: the board's
+    rewards as float32 into ``env_rewards`` and ``rewards``, the episode starts the learners acted
+    from into ``episode_starts``, ``terminated | truncated`` into ``dones``. Returns whether any
+    episode was truncated without terminating (SB3 then adds γ·V(final observation) to its reward)."""
+    bootstrap = False
+    for n in range(reward.shape[0]):
+        value = np.float32(reward[n])
+        env_rewards[n] = value
+        rewards[n] = value
+        episode_starts[n] = np.float32(1.0) if starts[n] else np.float32(0.0)
+        dones[n] = terminated[n] or truncated[n]
+        if truncated[n] and not terminated[n]:
+            bootstrap = True
+    return bootstrap
+
+
+@njit_cached(error_model="numpy", boundscheck=False)
+def legacy_permutations(raw: NDArray[np.uint32], size: int, out: NDArray[np.int64]) -> int:  # pragma: no cover - compiled
+    """``out[c]`` ← the c-th ``RandomState.permutation(size)`` of a generator whose 32-bit outputs
+    are ``raw`` (numpy's legacy shuffle, frozen by NEP 19: for i = size − 1 … 1, j is the first
+    ``raw & mask ≤ i``, mask the smallest all-ones number ≥ i, then swap x[i], x[j]). Returns the
+    number of ``raw`` values used, or −1 when they ran out."""
+    used = 0
+    for c in range(out.shape[0]):
+        for i in range(size):
+            out[c, i] = i
+        for i in range(size - 1, 0, -1):
+            mask = i
+            mask |= mask >> 1
+            mask |= mask >> 2
+            mask |= mask >> 4
+            mask |= mask >> 8
+            mask |= mask >> 16
+            while True:
+                if used >= raw.shape[0]:
+                    return -1
+                j = np.int64(raw[used]) & mask
+                used += 1
+                if j <= i:
+                    break
+            out[c, i], out[c, j] = out[c, j], out[c, i]
+    return used
+
+
+__all__ = ["a2c_batch", "clipped_rmsprop", "gae", "gradient_norms", "legacy_permutations", "record_step", "sample_actions"]
