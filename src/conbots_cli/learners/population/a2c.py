@@ -256,6 +256,7 @@ class BatchedA2C:
         layers = hidden.shape[0]
         x = torch.empty(count, rows, net.inputs)
         activations = torch.empty(layers, 2 * count, rows, net.width)
+        slopes = torch.empty(layers, 2 * count, rows, net.width)
         grad_out = torch.empty(count, 2, rows, net.actions)
         grad_log_std = torch.empty(count, net.actions)
         stats = np.empty((count, 3), dtype=np.float32)
@@ -265,9 +266,9 @@ class BatchedA2C:
         a2c_batch(
             order, observations, actions, heads, np.ascontiguousarray(hidden), np.ascontiguousarray(advantages, dtype=np.float32),
             np.ascontiguousarray(returns, dtype=np.float32), log_std.numpy(), std.numpy(), np.float32(params.vf_coef),
-            np.float32(params.ent_coef), x.numpy(), activations.numpy(), grad_out.numpy(), grad_log_std.numpy(), stats,
+            np.float32(params.ent_coef), x.numpy(), activations.numpy(), slopes.numpy(), grad_out.numpy(), grad_log_std.numpy(), stats,
         )
-        terms = net.backward(ForwardCache(x, list(activations)), grad_out, grad_log_std)
+        terms = net.backward(ForwardCache(x, list(activations), list(slopes)), grad_out, grad_log_std)
         if not with_stats:
             return terms, {}
         return terms, {"policy_loss": stats[:, 0], "value_loss": stats[:, 1], "entropy": stats[:, 2]}

@@ -74,6 +74,8 @@ class ForwardCache:
 
     x: Tensor
     hidden: list[Tensor]
+    slopes: list[Tensor] | None = None
+    """The tanh slopes 1 − h² of :attr:`hidden` (computed by :meth:`StackedActorCritic.backward` when not given)."""
 
 
 class StackedActorCritic:
@@ -217,14 +219,14 @@ class StackedActorCritic:
             delta = grad_out.reshape(2 * count, B, A)
             h = cache.hidden[-1]
             terms += [GradientTerm("head.weight", h, delta, 1), GradientTerm("head.bias", self._ones(2 * count, B), delta, 1)]
+            slopes = cache.slopes if cache.slopes is not None else [1.0 - a * a for a in cache.hidden]
             grad = torch.bmm(delta, self._head[1].transpose(1, 2))
             for k in range(self.depth - 1, 0, -1):
-                delta = grad * (1.0 - h * h)  # through tanh: h is layer k's output
+                delta = grad * slopes[k]  # through layer k's tanh
                 below = cache.hidden[k - 1]
                 terms += [GradientTerm(f"layer{k}.weight", below, delta, 1), GradientTerm(f"layer{k}.bias", self._ones(2 * count, B), delta, 1)]
                 grad = torch.bmm(delta, self._ws[k - 1][1].transpose(1, 2))
-                h = below
-            delta = grad * (1.0 - h * h)  # (2N, B, H), through layer 0's tanh
+            delta = grad * slopes[0]  # (2N, B, H), through layer 0's tanh
             delta = delta.view(count, 2, B, H).transpose(1, 2).reshape(count, B, 2 * H)
             terms += [GradientTerm("layer0.weight", cache.x, delta, 0), GradientTerm("layer0.bias", self._ones(count, B), delta, 0)]
             terms.append(GradientTerm("log_std", self._ones(count, 1), grad_log_std.reshape(count, 1, A), 0))

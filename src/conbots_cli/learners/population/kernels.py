@@ -123,8 +123,8 @@ def a2c_batch(
     order: NDArray[np.int64], observations: NDArray[np.float32], actions: NDArray[np.float32], heads: NDArray[np.float32],
     hidden: NDArray[np.float32], advantages: NDArray[np.float32], returns: NDArray[np.float32], log_std: NDArray[np.float32],
     std: NDArray[np.float32], vf_coef: np.float32, ent_coef: np.float32,
-    x_out: NDArray[np.float32], hidden_out: NDArray[np.float32], grad_out: NDArray[np.float32], grad_log_std: NDArray[np.float32],
-    stats: NDArray[np.float32],
+    x_out: NDArray[np.float32], hidden_out: NDArray[np.float32], slopes_out: NDArray[np.float32], grad_out: NDArray[np.float32],
+    grad_log_std: NDArray[np.float32], stats: NDArray[np.float32],
 ) -> None:  # pragma: no cover - compiled
     """The A2C loss's gradients at the network's outputs for a rollout, each learner's rows in its
     ``order`` ``(N, B)`` (SB3's shuffle), and the network's inputs and activations in that order.
@@ -133,7 +133,7 @@ def a2c_batch(
     (unclipped), ``heads`` ``(T, 2N, A)`` (row 2n: learner n's means, row 2n + 1 column 0: its
     value), ``hidden`` ``(L, T, 2N, H)`` (the tanh outputs), ``advantages`` and ``returns``
     ``(T, N)``; ``log_std`` and ``std = exp(log_std)`` ``(N, A)``. Writes ``x_out`` ``(N, B, in)``,
-    ``hidden_out`` ``(L, 2N, B, H)``, ``grad_out`` ``(N, 2, B, A)`` (∂L/∂μ in ``[:, 0]``, ∂L/∂V in
+    ``hidden_out`` ``(L, 2N, B, H)`` and the tanh slopes 1 − h² ``slopes_out`` (same shape), ``grad_out`` ``(N, 2, B, A)`` (∂L/∂μ in ``[:, 0]``, ∂L/∂V in
     ``[:, 1, :, 0]``, zero elsewhere), ``grad_log_std`` ``(N, A)`` and ``stats`` ``(N, 3)``
     (policy loss, value loss, entropy: SB3's logged values). With δ = a − μ, w = adv / B:
     ∂L/∂μ = −w·δ/σ², ∂L/∂log σ = −Σ_b w·(δ²/σ² − 1) − ent_coef, ∂L/∂V = (−2·vf_coef/B)·(ret − V);
@@ -157,7 +157,9 @@ def a2c_batch(
             for layer in range(layers):
                 for part in range(2):
                     for h in range(units):
-                        hidden_out[layer, 2 * n + part, b, h] = hidden[layer, t, 2 * n + part, h]
+                        value = hidden[layer, t, 2 * n + part, h]
+                        hidden_out[layer, 2 * n + part, b, h] = value
+                        slopes_out[layer, 2 * n + part, b, h] = np.float32(1.0) - value * value
             weight = advantages[t, n] / np.float32(rows)
             log_prob = np.float32(0.0)
             for k in range(act):
