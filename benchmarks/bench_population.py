@@ -9,8 +9,9 @@ Trains the same ``--learners`` learners (half connected, half alone; LH, FC, nor
 torch thread, seeds as ``conbots train-learner --seed 0`` derives them) for one game unit of
 ``--steps`` steps both ways, in this one process: SB3 A2C one learner after the other, then the
 batched A2C engine (:mod:`conbots_cli.learners.population.a2c`) with all learners in one
-population on one :class:`~conbots_cli.board.population.PopulationBoard`. Prints the CPU and wall
-time per learner-step of each, the largest difference between the two engines' weights after the
+population on one :class:`~conbots_cli.board.population.PopulationBoard` (``--repeats`` times
+from the same initial state: the median is reported, SB3's figure being already the mean over the
+learners). Prints the CPU and wall time per learner-step of each, the largest difference between the two engines' weights after the
 unit, and the machine's load. The SAC half calls the batched SAC's own benchmark function
 (``benchmarks/population_sac.py``, ``bench_sac``) for the recommended configuration (``--sac-config``
 adds others, e.g. ``sac`` for SB3's defaults: its batched unit costs minutes of CPU). The last line is
@@ -27,6 +28,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from conbots_cli.learners import a2c
@@ -89,6 +91,7 @@ def main() -> None:
     parser.add_argument("--learners", type=int, default=20)
     parser.add_argument("--steps", type=int, default=1500)
     parser.add_argument("--teacher", default="oracle")
+    parser.add_argument("--repeats", type=int, default=3, help="batched units timed (the median is reported; default 3)")
     parser.add_argument("--no-sac", action="store_true", help="skip the SAC half")
     parser.add_argument("--sac-config", action="append", help="SAC configurations of population_sac.py (default: the recommended one)")
     args = parser.parse_args()
@@ -99,7 +102,9 @@ def main() -> None:
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())} ({os.cpu_count()} CPUs)")
     bench_batched(config, teacher, members[:2], 50)  # warm-up: imports, first calls
     sb3_cpu, sb3_wall, sb3_states = bench_sb3(config, teacher, members, args.steps)
-    batched_cpu, batched_wall, population = bench_batched(config, teacher, members, args.steps)
+    runs = [bench_batched(config, teacher, members, args.steps) for _ in range(max(1, args.repeats))]
+    batched_cpu, batched_wall = float(np.median([r[0] for r in runs])), float(np.median([r[1] for r in runs]))
+    population = runs[0][2]  # every repeat trains the same unit from the same state: identical weights
     learner_steps = args.learners * population.steps[0]
     largest = max(
         float((state.tensors[name].double() - population.state(index).tensors[name].double()).abs().max())
@@ -108,7 +113,8 @@ def main() -> None:
     )
     print(f"A2C, {args.learners} learners x {int(population.steps[0])} steps, teacher {args.teacher}")
     print(f"  SB3 one by one : {sb3_cpu / learner_steps * 1e6:8.1f} us CPU, {sb3_wall / learner_steps * 1e6:8.1f} us wall per learner-step")
-    print(f"  batched        : {batched_cpu / learner_steps * 1e6:8.1f} us CPU, {batched_wall / learner_steps * 1e6:8.1f} us wall per learner-step")
+    each = ", ".join(f"{r[0] / learner_steps * 1e6:.1f}" for r in runs)
+    print(f"  batched        : {batched_cpu / learner_steps * 1e6:8.1f} us CPU, {batched_wall / learner_steps * 1e6:8.1f} us wall per learner-step (median of {len(runs)} units: {each} us CPU)")
     print(f"  wall speedup {sb3_wall / batched_wall:.1f}x; largest weight difference after the unit {largest:.2e}")
     speedup = sb3_cpu / batched_cpu
     sac = None if args.no_sac else sac_half(args.learners, args.steps, args.teacher, args.sac_config)
