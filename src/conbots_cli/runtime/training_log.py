@@ -2,8 +2,9 @@
 
 A :class:`TrainingLog` writes rows to a CSV file with a fixed header (``columns``, by default
 :data:`LEARNER_COLUMNS`); a key a row does not give is an empty cell, a key not in ``columns`` is a
-``ValueError`` (a typo must not vanish silently). Rows are appended and flushed one by one, so a
-crash loses at most the row being written.
+``ValueError`` (a typo must not vanish silently). Rows are appended and flushed one by one (or a
+unit's rows at once, :meth:`TrainingLog.write_rows`), so a crash loses at most the rows being
+written.
 
 Resuming: ``TrainingLog(path, keep_through=u)`` keeps the existing rows whose ``unit`` is ≤ ``u``
 (the unit the chain resumes from), drops every later row and any torn last line, rewrites the file
@@ -15,7 +16,8 @@ starts a new file.
 TensorBoard: when ``tensorboard`` is importable (``pip install 'conbots[tensorboard]'``) and
 ``tensorboard_dir`` is given, every numeric column but the x-axis ones is also written as a
 scalar ``<tag_prefix><column>`` with global step ``steps`` (through
-``torch.utils.tensorboard.SummaryWriter``). On resume the writer is opened with ``purge_step`` =
+``torch.utils.tensorboard.SummaryWriter``; one event per row holds all its scalars, as
+``add_scalar`` would write them one event each: 8× fewer protobufs to build). On resume the writer is opened with ``purge_step`` =
 the first step after the kept rows, so TensorBoard hides the events of the dropped rows.
 :class:`ScalarEvents` writes free-form metric dicts the same way (the teacher's iterations).
 
@@ -115,6 +117,10 @@ def _cell(value: Any) -> str:
     return _cell(int(number)) if number.is_integer() and "int" in type(value).__name__ else _cell(number)
 
 
+_SUMMARY: Any = None
+"""``tensorboard``'s ``Summary`` protobuf class, imported when a writer is first opened."""
+
+
 def _kept_lines(path: Path, columns: Sequence[str], keep_through: int) -> list[str]:
     """The complete data lines of ``path`` whose ``unit`` is ≤ ``keep_through`` (none when the
     file is missing or has another header)."""
@@ -174,7 +180,11 @@ class TrainingLog:
             self._writer = self._open_tensorboard(Path(tensorboard_dir), kept)
 
     def _open_tensorboard(self, folder: Path, kept: Sequence[str]) -> Any:
-        from torch.utils.tensorboard import SummaryWriter  # optional: needs the tensorboard extra
+        global _SUMMARY
+        from tensorboard.compat.proto.summary_pb2 import Summary  # optional: the tensorboard extra
+        from torch.utils.tensorboard import SummaryWriter
+
+        _SUMMARY = Summary
 
         purge = None
         if "steps" in self.columns:
@@ -186,23 +196,42 @@ class TrainingLog:
 
     def write(self, row: Mapping[str, float | int | str | None]) -> None:
         """Append one row (keys ⊆ ``columns``; missing keys are empty cells) and flush it."""
+        self.write_rows([row])
+
+    def write_rows(self, rows: Sequence[Mapping[str, float | int | str | None]]) -> None:
+        """Append ``rows`` (each as :meth:`write`), then flush once: what a batched engine writes
+        after a game unit (one flush per unit instead of one per update; a crash loses at most the
+        rows of the unit being trained, which a resume drops anyway: module docstring)."""
         if self._stream is None:
             raise ValueError(f"{self.path}: the training log is closed")
-        unknown = [key for key in row if key not in self.columns]
-        if unknown:
-            raise ValueError(f"{self.path}: unknown training-log column(s) {unknown}; columns are {list(self.columns)}")
+        for row in rows:
+            unknown = [key for key in row if key not in self.columns]
+            if unknown:
+                raise ValueError(f"{self.path}: unknown training-log column(s) {unknown}; columns are {list(self.columns)}")
         buffer = io.StringIO()
-        csv.writer(buffer, lineterminator="\n").writerow([_cell(row.get(column)) for column in self.columns])
+        writer = csv.writer(buffer, lineterminator="\n")
+        for row in rows:
+            writer.writerow([_cell(row.get(column)) for column in self.columns])
         self._stream.write(buffer.getvalue())
         self._stream.flush()
         if self._writer is not None:
+            for row in rows:
+                self._scalars(row)
+
+    def _scalars(self, row: Mapping[str, float | int | str | None]) -> None:
+        """The row's numeric cells as TensorBoard scalars at global step ``steps``: one event
+        holding one value per tag (what ``add_scalar`` writes, tag by tag, in one summary)."""
+        assert self._writer is not None
+        values = []
+        for key, value in row.items():
+            if key in AXIS_COLUMNS or value is None or isinstance(value, str):
+                continue
+            number = float(value)
+            if not math.isnan(number):
+                values.append(_SUMMARY.Value(tag=self._tag_prefix + key, simple_value=number))
+        if values:
             step = row.get("steps", row.get("timesteps"))
-            for key, value in row.items():
-                if key in AXIS_COLUMNS or value is None or isinstance(value, str):
-                    continue
-                number = float(value)
-                if not math.isnan(number):
-                    self._writer.add_scalar(self._tag_prefix + key, number, None if step is None else int(step))
+            self._writer._get_file_writer().add_summary(_SUMMARY(value=values), None if step is None else int(step))
 
     def close(self) -> None:
         """Flush and close the file (and the TensorBoard writer); safe to call twice."""

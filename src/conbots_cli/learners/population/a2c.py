@@ -370,19 +370,19 @@ class BatchedA2C:
             for n in np.flatnonzero(ended[t]):
                 finished[n].append(float(episode[n]))
                 episode[n] = 0.0
-        per_learner = {key: value.tolist() for key, value in stats.items()}
-        for n in range(self.count):
-            row: dict[str, Any] = {
-                "steps": int(self.steps[n]) + done,
-                "updates": int(self.updates[n]),
-                "reward": float(reward_means[n]),
-                "episode_return": float(np.mean(finished[n])) if finished[n] else None,
-                "action_mean": float(action_means[n]),
-                "action_std": float(action_stds[n]),
-                "explained_variance": None if np.isnan(explained[n]) else float(explained[n]),
-            }
-            row.update({key: float(values_[n]) for key, values_ in per_learner.items()})
-            log(n, row)
+        columns = {
+            "steps": (self.steps + done).tolist(),
+            "updates": self.updates.tolist(),
+            "reward": reward_means.tolist(),
+            "episode_return": [float(np.mean(f)) if f else None for f in finished],
+            "action_mean": action_means.tolist(),
+            "action_std": action_stds.tolist(),
+            "explained_variance": [None if math.isnan(e) else e for e in explained.tolist()],
+            **{key: value.astype(np.float64).tolist() for key, value in stats.items()},
+        }
+        names = list(columns)
+        for n, values_ in enumerate(zip(*columns.values())):
+            log(n, dict(zip(names, values_)))
 
     # -- state ---------------------------------------------------------------------------------
 

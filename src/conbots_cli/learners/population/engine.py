@@ -19,7 +19,8 @@ A2C tested bitwise for a learner alone and among others), so any share of any si
 snapshots, and a killed run resumes from them exactly as the sb3 engine does.
 
 Every chain writes its training log (``training.csv``, :mod:`conbots_cli.runtime.training_log`)
-as the sb3 engine does, when the batched learners give rows (``train_unit(..., log=)``).
+as the sb3 engine does, when the batched learners give rows (``train_unit(..., log=)``): a unit's
+rows are written and flushed at once after the unit, before its snapshot.
 
 Progress events are the sb3 engine's, per chain: ``unit_start``, ``steps`` every
 :data:`~conbots_cli.learners.chains.PROGRESS_EVERY` steps, ``unit_done`` and ``chain_done``. A
@@ -195,8 +196,10 @@ def _train_round(
             for member in members:
                 report(runs.Event("steps", member.job.learner, member.job.condition, member.next_unit, float(done)))
 
+    rows: list[list[dict[str, Any]]] = [[] for _ in members]
+
     def log(index: int, row: dict[str, Any]) -> None:
-        members[index].log.write({"unit": members[index].next_unit, **row})
+        rows[index].append({"unit": members[index].next_unit, **row})
 
     board = population_board([config] * len(members), [m.job.condition for m in members], teacher)
     extra = {"log": log} if accepts_log(population) else {}  # type: ignore[arg-type]
@@ -206,6 +209,7 @@ def _train_round(
     )
     seconds = (time.perf_counter() - started) / len(members)
     for index, member in enumerate(members):
+        member.log.write_rows(rows[index])  # the unit's rows at once, before its snapshot
         unit = member.next_unit
         save_unit_snapshot(job.run_dir, job.config, member.job.learner, member.job.condition, unit, population.state(index), trained, seconds, seeds[index])
         member.result.units.append(unit)
