@@ -16,14 +16,21 @@ the reference dynamics):
   positions before the move; Υ ← Υ + F_T + a_T and Λ ← Λ + (F_L + a_L)·c;
 * learner reward: 1/d + 15·[d < 1.5] with d = ‖Ψ̃ − Λ‖ (+ 50‖F_L‖ when connected).
 
-Speed: a population board steps these functions on small arrays (n ≈ 20) millions of times, where
-numpy's Python-level wrappers cost more than the arithmetic. So clipping is written
-``np.minimum(np.maximum(x, low), high)`` (what ``np.clip`` computes for floats, NaN included:
-bit for bit, tested), rounding ``ndarray.round`` (what ``np.round`` calls) and a row's length
-``sqrt(x₀² + x₁²)`` (``np.linalg.norm(axis=-1)`` computes ``sqrt(add.reduce(x·x))`` for real
-arrays, which for two squares is that one addition); the move clips and rounds teacher and
-learner in one call. ``tests/board/test_physics_fast.py`` holds every rewritten helper to the
-plain formula.
+Speed: a population board steps these rules on small arrays (n ≈ 20) millions of times, where
+numpy's per-call cost is what counts. So a step -- :func:`step_pairs`, :func:`advance_pairs` and
+:func:`move_pair` -- is one compiled loop over the pairs, :func:`conbots_cli.board.kernels.
+advance_rows` (numba; the population board's own step kernel calls the same loop): the rules of a
+step are written there once. The numpy helpers here serve their other callers (the dataset
+simulator, the play trial, the environments' reward, reward transforms, teachers):
+:func:`spring_forces`, :func:`learner_reward`, :func:`clip_round_agents`,
+:func:`clip_round_targets`, :func:`clip_actions`, :func:`apply_noise`; they give the kernel's
+numbers bit for bit. In them clipping is written ``np.minimum(np.maximum(x, low), high)`` (what
+``np.clip`` computes for floats, NaN included, without its Python wrapper), rounding
+``ndarray.round`` (what ``np.round`` calls) and a row's length ``sqrt(x₀² + x₁²)``
+(``np.linalg.norm(axis=-1)`` computes ``sqrt(add.reduce(x·x))`` for real arrays, which for two
+squares is that one addition). ``tests/board/test_physics_fast.py`` holds the helpers and
+``tests/board/test_board_kernels.py`` the kernels to the plain formulas (``np.clip``, ``np.round``,
+``np.linalg.norm``).
 """
 
 from __future__ import annotations
@@ -33,6 +40,8 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from conbots_cli.board import kernels
 
 FloatArray = NDArray[np.float64]
 
@@ -179,34 +188,42 @@ def move_pair(
     Actions are clipped to the action box first. Returns ``(teacher', learner', F_L)``: the new
     positions ``(n, 2)`` clipped to [3, 57] and rounded, and the spring force ``(n, 2)`` that acted
     on the learner (zero when not connected). ``step_scale`` is the learner's mitigation factor c.
+    Arrays broadcast as numpy's (``(2,)`` for one pair); ``F_L`` has the shape of the positions.
     """
-    return _move_clipped(
-        teacher, learner, clip_actions(teacher_action), clip_actions(learner_action), stiffness, connected, step_scale
+    teacher = np.asarray(teacher, dtype=np.float64)
+    learner = np.asarray(learner, dtype=np.float64)
+    arrays = np.broadcast_arrays(
+        teacher, learner, np.asarray(teacher_action, dtype=np.float64), np.asarray(learner_action, dtype=np.float64)
     )
+    full = arrays[0].shape
+    rows = [np.ascontiguousarray(a).reshape(-1, 2) for a in arrays]
+    force_shape = np.broadcast_shapes(teacher.shape, learner.shape)
+    if isinstance(connected, np.ndarray) and connected.ndim == 1:  # spring_forces' (n, 1) mask
+        force_shape = np.broadcast_shapes(force_shape, (connected.shape[0], 1))
+    mode, mask = _condition(connected, rows[0].shape[0])
+    new_teacher, new_learner, force, _, _, _ = kernels.step_kernel(
+        rows[0], rows[1], rows[1], rows[2], rows[3], rows[0], rows[0],
+        False, mode, mask, float(stiffness.teacher), float(stiffness.learner), float(step_scale),
+    )
+    force = force.reshape(full)
+    while force.ndim > len(force_shape):
+        force = force[0]
+    if force.shape != force_shape:
+        force = force[: force_shape[0]]
+    return new_teacher.reshape(full), new_learner.reshape(full), force.copy()
 
 
-def _move_clipped(
-    teacher: FloatArray,
-    learner: FloatArray,
-    teacher_action: FloatArray,
-    learner_action: FloatArray,
-    stiffness: Stiffness,
-    connected: Connected,
-    step_scale: float,
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """:func:`move_pair` for float64 actions ``(n, 2)`` already inside the action box."""
-    f_t, f_l = spring_forces(teacher, learner, stiffness, connected)
-    new_teacher = teacher + f_t + teacher_action
-    moved = f_l + learner_action
-    if not (type(step_scale) is float and step_scale == 1.0):  # x·1.0 = x exactly: skip the call
-        moved = moved * step_scale
-    new_learner = learner + moved
-    if new_teacher.shape != new_learner.shape or new_teacher.ndim != 2:
-        return clip_round_agents(new_teacher), clip_round_agents(new_learner), f_l
-    # one clip and round for both (elementwise: the same numbers, half the numpy calls)
-    both = clip_round_agents(np.concatenate((new_teacher, new_learner)))
-    count = new_teacher.shape[0]
-    return both[:count], both[count:], f_l
+_NO_MASK = np.zeros(1, dtype=bool)
+
+
+def _condition(connected: Connected, count: int) -> tuple[int, NDArray[np.bool_]]:
+    """``connected`` as the kernels take it: ``(mode, mask (count,))`` (:mod:`.kernels`)."""
+    if isinstance(connected, np.ndarray):
+        mask = connected.astype(bool, copy=False)
+        if mask.shape != (count,):
+            mask = np.ascontiguousarray(np.broadcast_to(mask, (count,)))
+        return kernels.MODE_MASK, mask
+    return (kernels.MODE_CONNECTED if connected else kernels.MODE_ALONE), _NO_MASK
 
 
 def noise_offsets(
@@ -347,15 +364,18 @@ def step_pairs(
     """Advance ``n`` pairs by one step in the reference order.
 
     1. s ← s + 1; 2. the actions ``(n, 2)``, computed by the caller from ``state`` (the teacher on
-    the true target, the learner on ``state.seen_target``); 3. spring and move, clip, round; 4. the
-    learner's reward against the Ψ̃ it saw; 5. the target moves to ``next_targets`` ``(n, 2)`` and
-    is seen through the fresh noise ``next_offsets`` ``(n, 2)`` (see :func:`noise_offsets`).
+    the true target, the learner on ``state.seen_target``), clipped to the action box; 3. spring
+    and move, clip, round; 4. the learner's reward against the Ψ̃ it saw; 5. the target moves to
+    ``next_targets`` ``(n, 2)`` and is seen through the fresh noise ``next_offsets`` ``(n, 2)``
+    (see :func:`noise_offsets`), both clipped to [4, 56] and rounded.
     """
-    target = clip_round_targets(next_targets)
-    return advance_pairs(
-        state, clip_actions(teacher_action), clip_actions(learner_action), target, apply_noise(target, next_offsets),
-        stiffness=stiffness, connected=connected, step_scale=step_scale,
-    )
+    targets = np.asarray(next_targets)
+    if targets.dtype.kind == "f" and targets.dtype != np.float64:
+        # a float32 course is clipped and rounded in its own precision (the numpy helpers' way)
+        target = clip_round_targets(targets)
+        return _advance(state, teacher_action, learner_action, target, apply_noise(target, next_offsets),
+                        False, stiffness, connected, step_scale)
+    return _advance(state, teacher_action, learner_action, targets, next_offsets, True, stiffness, connected, step_scale)
 
 
 def advance_pairs(
@@ -369,17 +389,42 @@ def advance_pairs(
     connected: Connected,
     step_scale: float = 1.0,
 ) -> StepResult:
-    """:func:`step_pairs` on inputs already prepared, for a caller that has them so (the batched
-    board, :mod:`conbots_cli.board.population`): float64 actions ``(n, 2)`` inside the action box
-    (:func:`clip_actions`), the next target ``(n, 2)`` clipped and rounded
-    (:func:`clip_round_targets`) and its view ``(n, 2)`` (:func:`apply_noise`): then the result is
-    bit for bit what :func:`step_pairs` gives for the raw actions, targets and offsets.
+    """:func:`step_pairs` on the next target already prepared: ``target`` ``(n, 2)`` clipped and
+    rounded (:func:`clip_round_targets`) and its view ``seen_target`` ``(n, 2)``
+    (:func:`apply_noise`), which become the new state's as they are; then the result is bit for bit
+    what :func:`step_pairs` gives for the targets and offsets they came from. The actions are
+    clipped as there (nothing changes for actions already inside the box).
     """
-    teacher, learner, force = _move_clipped(
-        state.teacher, state.learner, teacher_action, learner_action, stiffness, connected, step_scale
+    return _advance(state, teacher_action, learner_action, target, seen_target, False, stiffness, connected, step_scale)
+
+
+def _advance(
+    state: PairState,
+    teacher_action: ArrayLike,
+    learner_action: ArrayLike,
+    target: ArrayLike,
+    seen: ArrayLike,
+    prepare: bool,
+    stiffness: Stiffness,
+    connected: Connected,
+    step_scale: float,
+) -> StepResult:
+    """One :func:`kernels.step_kernel` call; ``prepare``: ``target``/``seen`` are the raw next
+    targets and offsets, else the prepared ones (kept as the new state's)."""
+    f64 = np.float64
+    arrays = [
+        np.asarray(state.teacher, dtype=f64), np.asarray(state.learner, dtype=f64),
+        np.asarray(state.seen_target, dtype=f64), np.asarray(teacher_action, dtype=f64),
+        np.asarray(learner_action, dtype=f64), np.asarray(target, dtype=f64), np.asarray(seen, dtype=f64),
+    ]
+    shape = arrays[0].shape
+    if len(shape) != 2 or shape[1] != 2 or any(a.shape != shape for a in arrays):
+        arrays = [np.ascontiguousarray(a).reshape(-1, 2) for a in np.broadcast_arrays(*arrays)]
+    mode, mask = _condition(connected, arrays[0].shape[0])
+    teacher, learner, force, reward, new_target, new_seen = kernels.step_kernel(
+        *arrays, prepare, mode, mask, float(stiffness.teacher), float(stiffness.learner), float(step_scale)
     )
-    # F_L is exactly +0.0 on unconnected rows (spring_forces), so d + 50·‖F_L‖ = d + 0.0 = d there:
-    # the per-row formula without the mask
-    reward = learner_reward(state.seen_target, learner, force, True if isinstance(connected, np.ndarray) else connected)
-    new_state = PairState(teacher, learner, target, seen_target, state.step + 1)
+    if not prepare:
+        new_target, new_seen = target, seen
+    new_state = PairState(teacher, learner, new_target, new_seen, state.step + 1)  # type: ignore[arg-type]
     return StepResult(new_state, reward, force, state.target, state.seen_target)

@@ -1,13 +1,15 @@
 """N learner environments stepped together: the board of population-batched training.
 
 :class:`PopulationBoard` is N independent :class:`~conbots_cli.board.envs.LearnerEnv`'s in one
-object: one physics call a step for all N (:func:`physics.advance_pairs`, which is
-:func:`physics.step_pairs` on inputs prepared once: the actions clipped when they are checked, each
-episode's targets and noisy views clipped and rounded when it is drawn; each pair's condition
-passed as an ``(N,)`` mask when they differ), the teacher once per step for all N observations, and
-every learner's own random stream. Step ``i`` of learner ``n`` gives exactly what ``LearnerEnv`` with the
-same config, teacher, condition and seed gives (observations, rewards and truncations bit for bit;
-tested against N ``LearnerEnv``'s over full noisy episodes, connected and alone, FC and WESL).
+object: one compiled call a step for all N (:func:`conbots_cli.board.kernels.board_step_kernel`:
+the next rows of the episodes, prepared once per episode (targets and noisy views clipped and
+rounded when it is drawn), the physics of :func:`physics.step_pairs` (the same loop,
+:func:`~conbots_cli.board.kernels.advance_rows`; each pair's condition as an ``(N,)`` mask when
+they differ), the truncations and the observations; with the :class:`OracleTeacher` its actions
+too), the teacher once per step for all N observations, and every learner's own random stream.
+Step ``i`` of learner ``n`` gives exactly what ``LearnerEnv`` with the same config, teacher,
+condition and seed gives (observations, rewards and truncations bit for bit; tested against N
+``LearnerEnv``'s over full noisy episodes, connected and alone, FC and WESL).
 
 Per learner (``n``):
 
@@ -27,7 +29,10 @@ terminate), :meth:`PopulationBoard.step` returns the first observation of its ne
 
 The teacher: a :class:`~conbots_cli.board.teacher_interface.BatchTeacher` is asked once per step
 for the ``(N, 6)`` teacher observations (float32 as ``LearnerEnv`` encodes them, passed as
-float64). The oracle is exact row by row. An MLP teacher (:class:`conbots_cli.teachers.policies.
+float64). The oracle is exact row by row; an :class:`OracleTeacher` itself (not a subclass, and
+without ``teacher_rows``) is computed inside the step kernel
+(:func:`~conbots_cli.board.kernels.oracle_rows`: what its ``act`` gives on those observations,
+bit for bit). An MLP teacher (:class:`conbots_cli.teachers.policies.
 MlpTeacher`) computes its batch with one matrix product, whose last bit can differ from the
 one-row product ``LearnerEnv`` makes (≤ 2e−15 board units; measured); positions are rounded to
 2 decimals after the move, so this changes a position only when its exact value lies within
@@ -45,9 +50,8 @@ import numpy as np
 from gymnasium.utils import seeding
 from numpy.typing import ArrayLike, NDArray
 
-from conbots_cli.board import physics
+from conbots_cli.board import kernels, physics
 from conbots_cli.board.envs import EpisodeSource, TeacherLike, _check_common, draw_episode
-from conbots_cli.board.observation import OBSERVATION_SIZE, encode_observation
 from conbots_cli.board.teacher_interface import BatchTeacher, OracleTeacher
 
 FloatArray = NDArray[np.float64]
@@ -69,13 +73,13 @@ def _per_learner(value: T | Sequence[T], count: int, name: str, scalar: Callable
 
 
 def _finite_actions(actions: ArrayLike, count: int, who: str) -> FloatArray:
-    """``actions`` as float64 ``(count, 2)``, finite, clipped to the action box; ``ValueError`` otherwise."""
+    """``actions`` as float64 ``(count, 2)``, checked finite (not clipped); ``ValueError`` otherwise."""
     array = np.asarray(actions, dtype=np.float64)
     if array.shape != (count, 2):
         raise ValueError(f"{who} actions of shape {array.shape}: expected ({count}, 2)")
-    if not np.isfinite(array).all():
+    if not np.logical_and.reduce(np.isfinite(array), axis=None):  # .all() without its Python wrapper
         raise ValueError(f"{who} actions hold NaN or infinite values")
-    return physics.clip_actions(array)
+    return array
 
 
 class PopulationBoard:
@@ -123,7 +127,12 @@ class PopulationBoard:
         self.teacher_rows = bool(teacher_rows) or not isinstance(self.teacher, BatchTeacher)
         # one physics call for everyone: the per-pair condition, or one bool when all share it
         self._connected_arg: bool | NDArray[np.bool_] = bool(self.connected[0]) if (self.connected == self.connected[0]).all() else self.connected
-        self._everyone = np.arange(count)
+        self._mode, self._mask = physics._condition(self._connected_arg, count)
+        self._k_teacher, self._k_learner = float(self.stiffness.teacher), float(self.stiffness.learner)
+        # the oracle's actions are computed inside the step kernel (kernels.oracle_rows: what
+        # OracleTeacher.act gives on the teacher's float32 observations, bit for bit)
+        self._oracle = type(self.teacher) is OracleTeacher and not self.teacher_rows
+        self._no_actions = np.zeros((count, 2))
         self._rngs: list[np.random.Generator] = []
         # row t of learner n's episode as the physics will see it: the target clipped and rounded
         # (columns 0-1) and its noisy view (columns 2-3), computed once per episode
@@ -198,12 +207,12 @@ class PopulationBoard:
     def observations(self) -> NDArray[np.float32]:
         """The learners' observations now ``(N, 6)`` float32 (their noisy view Ψ̃ of the target)."""
         state = self._require_state()
-        return encode_observation(state.teacher, state.learner, state.seen_target)
+        return kernels.encode_rows(state.teacher, state.learner, state.seen_target)
 
     def teacher_observations(self) -> NDArray[np.float32]:
         """The teacher's observations now ``(N, 6)`` float32 (the true target Ψ)."""
         state = self._require_state()
-        return encode_observation(state.teacher, state.learner, state.target)
+        return kernels.encode_rows(state.teacher, state.learner, state.target)
 
     def _require_state(self) -> physics.PairState:
         if self.state is None:
@@ -213,6 +222,14 @@ class PopulationBoard:
     def teacher_actions(self) -> FloatArray:
         """The teacher's clipped actions ``(N, 2)`` for the current state (board units per step);
         ``ValueError`` when the teacher answers with NaN or infinite values."""
+        if self._oracle:
+            state = self._require_state()
+            return kernels.oracle_rows(state.teacher, state.learner, state.target)
+        return physics.clip_actions(self._checked_teacher_actions())
+
+    def _checked_teacher_actions(self) -> FloatArray:
+        """The teacher's answers ``(N, 2)`` float64, checked finite, not yet clipped (the step
+        kernel clips them as :func:`physics.step_pairs` does)."""
         observations = self.teacher_observations()
         if self.teacher_rows:
             answers = [np.asarray(self.teacher(row), dtype=np.float64) for row in observations]
@@ -220,34 +237,29 @@ class PopulationBoard:
                 raise ValueError(f"teacher {self.teacher!r} returned an action that is not 2 numbers")
             return _finite_actions(np.stack([a.reshape(2) for a in answers]), self.count, "teacher")
         assert isinstance(self.teacher, BatchTeacher)
-        batch = observations.astype(np.float64).reshape(self.count, OBSERVATION_SIZE)
-        return _finite_actions(self.teacher.act(batch), self.count, "teacher")
+        return _finite_actions(self.teacher.act(observations.astype(np.float64)), self.count, "teacher")
 
     def step(self, actions: ArrayLike) -> StepOutput:
         """Step every learner with its action (``(N, 2)`` board units per step, clipped to
         [−2, 2]); returns :data:`StepOutput` (auto-reset: module docstring)."""
         state = self._require_state()
         learner_actions = _finite_actions(actions, self.count, "learner")
-        teacher_actions = self.teacher_actions()
-        rows = np.minimum(self.episode_steps + 1, self._last_row)
-        ahead = self._course[self._everyone, rows]
-        # the actions are clipped and the course prepared: advance_pairs is step_pairs without redoing it
-        result = physics.advance_pairs(
-            state, teacher_actions, learner_actions, ahead[:, 0:2], ahead[:, 2:4],
-            stiffness=self.stiffness, connected=self._connected_arg, step_scale=self.step_scale,
+        # one kernel call: the oracle (when it is the teacher), the next course rows, the physics
+        # (kernels.advance_rows, as physics.step_pairs), the truncations and the observations
+        teacher_actions = self._no_actions if self._oracle else self._checked_teacher_actions()
+        stepped = kernels.board_step_kernel(
+            state.teacher, state.learner, state.target, state.seen_target, teacher_actions, self._oracle,
+            learner_actions, self._course, self.episode_steps, self._last_row, self._lengths,
+            self._mode, self._mask, self._k_teacher, self._k_learner, self.step_scale,
         )
-        self.state = result.state
-        self.episode_steps += 1
-        truncated = self.episode_steps >= self._lengths
-        observations = self.observations()
-        if truncated.any():
+        teacher, learner, target, seen, reward, terminated, truncated, ended, observations, final = stepped
+        self.state = physics.PairState(teacher, learner, target, seen, state.step + 1)
+        if ended:
             final = observations
             for n in np.flatnonzero(truncated):
                 self._new_episode(int(n))
             observations = self.observations()
-        else:
-            final = observations.copy()
-        return observations, result.reward, np.zeros(self.count, dtype=bool), truncated, final
+        return observations, reward, terminated, truncated, final
 
     def close(self) -> None:
         """Nothing to release (for symmetry with gymnasium environments)."""

@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from conbots_cli.board import physics
-from conbots_cli.board.observation import OBSERVATION_SIZE, decode_exact
+from conbots_cli.board import kernels, physics
+from conbots_cli.board.observation import OBSERVATION_SIZE
 
 FloatArray = NDArray[np.float64]
 
@@ -109,8 +109,9 @@ class OracleTeacher(BatchTeacher):
         self.card = {"kind": "oracle", "source": "oracle"}
 
     def act(self, observations: NDArray[np.floating]) -> FloatArray:
-        positions = decode_exact(check_observations(observations))
-        return physics.clip_actions(positions.target - positions.teacher)
+        # one compiled loop (board/kernels.py), the numbers of
+        # clip_actions(decode_exact(observations).target − decode_exact(observations).teacher)
+        return kernels.oracle_observed(check_observations(observations))  # type: ignore[no-any-return]
 
     def __repr__(self) -> str:
         return "OracleTeacher()"
