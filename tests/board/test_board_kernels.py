@@ -10,7 +10,6 @@ code before any rewrite) and compares bytes, dtypes and shapes.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 import pytest
 from test_physics_fast import BOUNDS, _reference_clip_round, _reference_step, _tricky_values, assert_bits
@@ -29,29 +28,18 @@ def tricky() -> np.ndarray:
     return _tricky_values(np.random.default_rng(1512))
 
 
-@numba.njit
 def _kernel_clip_round(values, low, high):  # type: ignore[no-untyped-def]
-    out = np.empty_like(values)
-    for i in range(values.size):
-        out.flat[i] = kernels._round2(kernels._clip(values.flat[i], low, high))
-    return out
+    kind = values.dtype.type
+    return kernels.clip_round_rows(values.ravel(), kind(low), kind(high), kind(kernels.ROUND_SCALE)).reshape(values.shape)
 
 
-def test_the_kernels_constants_are_the_physics():
-    assert (kernels._AGENT_LOW, kernels._AGENT_HIGH) == (physics.AGENT_LOW, physics.AGENT_HIGH)
-    assert (kernels._TARGET_LOW, kernels._TARGET_HIGH) == (physics.TARGET_LOW, physics.TARGET_HIGH)
-    assert kernels._ACTION_LIMIT == physics.ACTION_LIMIT
-    assert kernels._SCALE == 10.0**physics.DECIMALS == physics.STIFFNESS_SCALE
-    assert (kernels._REACH_RADIUS, kernels._REACH_BONUS) == (physics.REACH_RADIUS, physics.REACH_BONUS)
-    assert (kernels._FORCE_PENALTY, kernels._MIN_DISTANCE) == (physics.FORCE_PENALTY, physics.MIN_DISTANCE)
-    assert kernels._BOARD_SIZE == physics.BOARD_SIZE
-
-
-def test_kernel_clip_and_round_equal_np_clip_and_np_round(tricky):
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_kernel_clip_and_round_equal_np_clip_and_np_round(tricky, dtype):
     wide = np.concatenate([tricky.ravel(), np.arange(-10**6, 10**6, 7) / 1000 + 0.0005, [1e15 + 0.5, 4.5e15, -1e17, 1e307, -1.7e308, np.finfo(float).max]])
+    wide = wide.astype(dtype)
     for low, high in ((3.0, 57.0), (4.0, 56.0), (-2.0, 2.0), (-np.inf, np.inf)):
         assert_bits(_kernel_clip_round(wide, low, high), _reference_clip_round(wide, low, high))
-    bounds = np.array(BOUNDS)
+    bounds = np.array(BOUNDS, dtype=dtype)
     assert_bits(_kernel_clip_round(bounds, -np.inf, np.inf), np.round(bounds, 2))
 
 

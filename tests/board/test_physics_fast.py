@@ -118,14 +118,26 @@ def test_clip_helpers_take_lists_scalars_and_other_shapes(tricky):
     assert_bits(physics.clip_round_targets(cube), _reference_clip_round(cube, 4.0, 56.0))
 
 
-@pytest.mark.parametrize("dtype", [np.float64, np.float32])
-def test_row_norm_equals_np_linalg_norm(tricky, dtype):
-    values = tricky.astype(dtype)
-    assert_bits(physics._row_norm(values), np.linalg.norm(values, axis=-1))
-    tiny_and_huge = np.array([[3e-170, 4e-170], [1e-320, 0.0], [3e200, 4e200], [-0.0, -0.0], [-0.0, 0.0]], dtype=dtype)
-    assert_bits(physics._row_norm(tiny_and_huge), np.linalg.norm(tiny_and_huge, axis=-1))
-    for other in (values[0], values[:600].reshape(-1, 3, 2), values[:600].reshape(-1, 4), np.arange(12).reshape(6, 2)):
-        assert_bits(physics._row_norm(other), np.linalg.norm(other, axis=-1))
+@pytest.mark.parametrize("types", [(np.float64, np.float64, np.float64), (np.float32, np.float32, np.float32),
+                                   (np.float32, np.float64, np.float32), (np.float64, np.float64, np.float32),
+                                   (np.float32, np.float32, np.float64), (np.int64, np.int64, np.int64)])
+def test_reward_computes_in_the_types_numpy_did(tricky, types):
+    """The reward's norms, floor and penalty in float32 where numpy computed them so (its Python
+    floats cast to the float32 array), float64 elsewhere; also tiny, huge and signed-zero rows, a
+    distance below float32's 1e-12, one pair ``(2,)`` (a numpy scalar) and broadcast rows."""
+    values = tricky if types[0] is not np.int64 else np.round(np.clip(np.nan_to_num(tricky), -99, 99))
+    seen, learner, force = values.astype(types[0]), values[::-1].astype(types[1]), (values[::3] / 20).astype(types[2])
+    seen, learner = seen[: force.shape[0]], learner[: force.shape[0]]
+    extreme = np.array([[3e-170, 4e-170], [1e-320, 0.0], [3e200, 4e200], [-0.0, -0.0], [-0.0, 0.0], [2e-13, 0.0], [1e-12, 0.0]])
+    seen = np.concatenate([seen, extreme.astype(types[0])])
+    learner = np.concatenate([learner, np.zeros((len(extreme), 2), types[1])])
+    force = np.concatenate([force, extreme.astype(types[2])])
+    mask = np.random.default_rng(4).uniform(size=len(seen)) < 0.5
+    for connected in (True, False, mask, mask.astype(np.int8)):
+        assert_bits(physics.learner_reward(seen, learner, force, connected), _reference_reward(seen, learner, force, connected))
+        assert_bits(physics.learner_reward(seen[3], learner[3], force[3], True), _reference_reward(seen[3], learner[3], force[3], True))
+        assert_bits(physics.learner_reward(seen[:5], learner[0], force[:1], connected is True),
+                    _reference_reward(seen[:5], learner[0], force[:1], connected is True))
 
 
 def _pairs(rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:
@@ -188,6 +200,32 @@ def test_move_broadcasts_as_the_plain_formula():
             moved = physics.move_pair(*args, stiffness, connected, 0.5)
             for actual, expected in zip(moved, _reference_move(*args, stiffness, connected, 0.5)):
                 assert_bits(actual, expected)
+
+
+def test_spring_and_reward_broadcast_as_the_plain_formulas():
+    """Batches of pairs ``(T, n, 2)`` with a mask ``(n,)`` (also T = n, where a row-wise shortcut
+    would pick the wrong axis), one pair ``(2,)`` against many, 0-d and empty input."""
+    rng = np.random.default_rng(12)
+    stiffness = physics.MODALITIES["HL"]
+    for shape in ((3, 3, 2), (4, 3, 2), (3, 2), (0, 2)):
+        teacher, learner = rng.uniform(3, 57, shape), rng.uniform(3, 57, shape)
+        mask = rng.uniform(size=shape[-2]) < 0.5
+        for connected in (mask, True, False):
+            for actual, expected in zip(physics.spring_forces(teacher, learner, stiffness, connected),
+                                        _reference_spring(teacher, learner, stiffness, connected)):
+                assert_bits(actual, expected)
+            force = learner / 50
+            assert_bits(physics.learner_reward(teacher, learner, force, connected), _reference_reward(teacher, learner, force, connected))
+        for actual, expected in zip(physics.spring_forces(teacher, learner[..., :1, :], stiffness, True),
+                                    _reference_spring(teacher, learner[..., :1, :], stiffness, True)):
+            assert_bits(actual, expected)
+    for connected in (True, False):
+        for actual, expected in zip(physics.spring_forces(np.float64(3.0), 4.5, stiffness, connected),
+                                    _reference_spring(np.float64(3.0), 4.5, stiffness, connected)):
+            assert_bits(actual, expected)
+            assert type(actual) is type(expected)
+    with pytest.raises(ValueError, match=r"expected \(\.\.\., 2\)"):
+        physics.learner_reward(np.zeros((4, 3)), np.zeros((4, 3)), np.zeros((4, 3)), True)
 
 
 def test_step_pairs_and_advance_pairs_equal_the_plain_step():

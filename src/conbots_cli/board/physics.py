@@ -1,4 +1,4 @@
-"""The teacher–learner board: the one place where the dynamics live.
+"""The teacher–learner board's dynamics: their public functions (the rules are in :mod:`.kernels`).
 
 Everything here is a pure function on batched arrays: positions, targets, actions and forces are
 ``(n, 2)`` float arrays in board units (the board is 60 × 60, origin in a corner), so one code path
@@ -16,52 +16,54 @@ the reference dynamics):
   positions before the move; Υ ← Υ + F_T + a_T and Λ ← Λ + (F_L + a_L)·c;
 * learner reward: 1/d + 15·[d < 1.5] with d = ‖Ψ̃ − Λ‖ (+ 50‖F_L‖ when connected).
 
-Speed: a population board steps these rules on small arrays (n ≈ 20) millions of times, where
-numpy's per-call cost is what counts. So a step -- :func:`step_pairs`, :func:`advance_pairs` and
-:func:`move_pair` -- is one compiled loop over the pairs, :func:`conbots_cli.board.kernels.
-advance_rows` (numba; the population board's own step kernel calls the same loop): the rules of a
-step are written there once. The numpy helpers here serve their other callers (the dataset
-simulator, the play trial, the environments' reward, reward transforms, teachers):
-:func:`spring_forces`, :func:`learner_reward`, :func:`clip_round_agents`,
-:func:`clip_round_targets`, :func:`clip_actions`, :func:`apply_noise`; they give the kernel's
-numbers bit for bit. In them clipping is written ``np.minimum(np.maximum(x, low), high)`` (what
-``np.clip`` computes for floats, NaN included, without its Python wrapper), rounding
-``ndarray.round`` (what ``np.round`` calls) and a row's length ``sqrt(x₀² + x₁²)``
-(``np.linalg.norm(axis=-1)`` computes ``sqrt(add.reduce(x·x))`` for real arrays, which for two
-squares is that one addition). ``tests/board/test_physics_fast.py`` holds the helpers and
-``tests/board/test_board_kernels.py`` the kernels to the plain formulas (``np.clip``, ``np.round``,
-``np.linalg.norm``).
+Where the rules live: each is written once, in :mod:`conbots_cli.board.kernels` (numba), as one
+element's function -- clip and round, the action box, the spring, the move, the target and its
+noisy view, the reward -- which the kernels' loops inline; so are the constants (``BOARD_SIZE`` …
+``STIFFNESS_SCALE``, re-exported here). A step -- :func:`step_pairs`, :func:`advance_pairs` and
+:func:`move_pair` -- is one compiled loop over the pairs,
+:func:`conbots_cli.board.kernels.advance_rows` (the population board's own step kernel calls the
+same loop), because a population board steps small arrays (n ≈ 20) millions of times, where numpy's
+per-call cost is what counts. The helpers that other modules call (the dataset simulator, the play
+trial, the tasks, the teachers, the reward transforms' tests) -- :func:`spring_forces`,
+:func:`learner_reward`, :func:`clip_round_agents`, :func:`clip_round_targets`,
+:func:`clip_actions`, :func:`apply_noise` -- are thin wrappers: they convert and broadcast their
+arguments as numpy did and call a row loop of the kernels built on the same element functions
+(float32 input computed in float32 where numpy did; other non-float64 input, ints or lists, as
+float64, as numpy did; float16 and longdouble, which no caller passes, now as float64 too). What
+stays numpy here is what no kernel shares: the noise draws (:func:`noise_offsets`), the centre at
+reset (:func:`initial_positions`) and the scripted learner's action
+(:func:`heuristic_learner_action`, a policy rather than a rule of the board).
+``tests/board/test_physics_fast.py`` and ``tests/board/test_board_kernels.py`` hold the helpers and
+the kernels to the plain formulas (``np.clip``, ``np.round``, ``np.linalg.norm``), which live in
+the tests only.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from conbots_cli.board import kernels
+from conbots_cli.board.kernels import (  # the constants, defined (and documented) there
+    ACTION_LIMIT,
+    AGENT_HIGH,
+    AGENT_LOW,
+    BOARD_CENTRE,
+    BOARD_SIZE,
+    DECIMALS,
+    FORCE_PENALTY,
+    MIN_DISTANCE,
+    REACH_BONUS,
+    REACH_RADIUS,
+    STIFFNESS_SCALE,
+    TARGET_HIGH,
+    TARGET_LOW,
+)
 
 FloatArray = NDArray[np.float64]
-
-BOARD_SIZE: float = 60.0
-"""Side of the square board, in board units."""
-BOARD_CENTRE: tuple[float, float] = (30.0, 30.0)
-AGENT_LOW, AGENT_HIGH = 3.0, 57.0
-"""Teacher and learner are kept inside [3, 57] on each axis (a padding of 3 units)."""
-TARGET_LOW, TARGET_HIGH = 4.0, 56.0
-"""The target and its noisy view are kept inside [4, 56] on each axis."""
-ACTION_LIMIT: float = 2.0
-"""Actions of teacher and learner are clipped to [−2, 2] board units per step on each axis."""
-DECIMALS: int = 2
-
-REACH_RADIUS: float = 1.5
-REACH_BONUS: float = 15.0
-FORCE_PENALTY: float = 50.0
-MIN_DISTANCE: float = 1e-12
-STIFFNESS_SCALE: float = 100.0
-"""Stiffness values are divided by this on the position difference (180 N/m → 1.8 → 0.018/unit)."""
 
 
 @dataclass(frozen=True)
@@ -117,34 +119,41 @@ def resolve_stiffness(
     return MODALITIES[name]
 
 
-def _clip(values: ArrayLike, low: float, high: float) -> FloatArray:
-    """``np.clip(values, low, high)`` without its Python wrapper (module docstring)."""
-    return np.minimum(np.maximum(values, low), high)
+def _own_float(values: ArrayLike) -> NDArray[np.floating]:
+    """``values`` as float32 when they are, else float64 (numpy's result of a float32 array with a
+    Python float, and of anything else with one)."""
+    x = np.asarray(values)
+    return x if x.dtype == np.float32 or x.dtype == np.float64 else x.astype(np.float64)
 
 
-def _row_norm(vectors: ArrayLike) -> FloatArray:
-    """``np.linalg.norm(vectors, axis=-1)`` of real float vectors ``(…, 2)``: numpy computes
-    sqrt(add.reduce(x·x, axis=-1)), which over two squares (≥ +0) is one addition."""
-    x = np.asarray(vectors)
-    if x.dtype.kind != "f" or x.ndim == 0 or x.shape[-1] != 2:
-        return np.linalg.norm(x, axis=-1)
-    squares = x * x
-    return np.sqrt(squares[..., 0] + squares[..., 1])
+def _unwrap(result: NDArray[Any]) -> Any:
+    """A 0-d result as numpy's ufuncs give it (a scalar), others as they are."""
+    return result[()] if result.ndim == 0 else result
+
+
+def _clip_round(values: ArrayLike, low: float, high: float) -> Any:
+    x = _own_float(values)
+    kind = x.dtype.type
+    rounded = kernels.clip_round_rows(x.ravel(), kind(low), kind(high), kind(kernels.ROUND_SCALE))
+    return _unwrap(rounded.reshape(x.shape))
 
 
 def clip_round_agents(positions: FloatArray) -> FloatArray:
-    """Clip teacher or learner positions ``(n, 2)`` to [3, 57] and round to 2 decimals."""
-    return _clip(positions, AGENT_LOW, AGENT_HIGH).round(DECIMALS)
+    """Clip teacher or learner positions ``(n, 2)`` to [3, 57] and round to 2 decimals (float32
+    stays float32; other input becomes float64)."""
+    return _clip_round(positions, AGENT_LOW, AGENT_HIGH)  # type: ignore[no-any-return]
 
 
 def clip_round_targets(positions: FloatArray) -> FloatArray:
-    """Clip target or noisy-target positions ``(n, 2)`` to [4, 56] and round to 2 decimals."""
-    return _clip(positions, TARGET_LOW, TARGET_HIGH).round(DECIMALS)
+    """Clip target or noisy-target positions ``(n, 2)`` to [4, 56] and round to 2 decimals (float32
+    stays float32; other input becomes float64)."""
+    return _clip_round(positions, TARGET_LOW, TARGET_HIGH)  # type: ignore[no-any-return]
 
 
 def clip_actions(actions: FloatArray) -> FloatArray:
-    """Clip actions ``(n, 2)`` (board units per step) to the action box [−2, 2]."""
-    return _clip(np.asarray(actions, dtype=np.float64), -ACTION_LIMIT, ACTION_LIMIT)
+    """Clip actions ``(n, 2)`` (board units per step) to the action box [−2, 2], float64."""
+    x = np.asarray(actions, dtype=np.float64)
+    return _unwrap(kernels.action_rows(x.ravel()).reshape(x.shape))  # type: ignore[no-any-return]
 
 
 Connected = bool | NDArray[np.bool_]
@@ -159,19 +168,35 @@ def spring_forces(
     """Spring forces ``(F_T, F_L)``, each ``(n, 2)`` in board units per step.
 
     F_T = k_T·(Λ − Υ)/100 acts on the teacher, F_L = k_L·(Υ − Λ)/100 on the learner; both are zero
-    when not connected (per pair when ``connected`` is an ``(n,)`` array).
+    when not connected (per pair when ``connected`` is an ``(n,)`` array). Not connected, the
+    forces have the teacher's shape; else teacher and learner (and the mask) broadcast.
     """
-    if isinstance(connected, np.ndarray):
-        diff = np.asarray(learner, dtype=np.float64) - np.asarray(teacher, dtype=np.float64)
-        mask = connected.astype(bool, copy=False)[:, None]
-        f_t = stiffness.teacher * diff / STIFFNESS_SCALE
-        f_l = -stiffness.learner * diff / STIFFNESS_SCALE
-        return np.where(mask, f_t, 0.0), np.where(mask, f_l, 0.0)
-    if not connected:
-        zeros = np.zeros_like(np.asarray(teacher, dtype=np.float64))
-        return zeros, zeros.copy()
-    diff = np.asarray(learner, dtype=np.float64) - np.asarray(teacher, dtype=np.float64)
-    return stiffness.teacher * diff / STIFFNESS_SCALE, -stiffness.learner * diff / STIFFNESS_SCALE
+    k_teacher, k_learner = float(stiffness.teacher), float(stiffness.learner)
+    teacher_array = np.asarray(teacher, dtype=np.float64)
+    if not isinstance(connected, np.ndarray):
+        if not connected:
+            rows = teacher_array.ravel()
+            f_t, f_l = kernels.spring_rows(rows, rows, kernels.MODE_ALONE, _NO_MASK, k_teacher, k_learner)
+            return f_t.reshape(teacher_array.shape), f_l.reshape(teacher_array.shape)
+        learner_array = np.asarray(learner, dtype=np.float64)
+        if learner_array.shape != teacher_array.shape:
+            teacher_array, learner_array = np.broadcast_arrays(teacher_array, learner_array)
+        f_t, f_l = kernels.spring_rows(
+            teacher_array.ravel(), learner_array.ravel(), kernels.MODE_CONNECTED, _NO_MASK, k_teacher, k_learner
+        )
+        return _unwrap(f_t.reshape(teacher_array.shape)), _unwrap(f_l.reshape(teacher_array.shape))
+    mask = connected.astype(bool, copy=False)[:, None]  # np.where's (n, 1) against the rows
+    learner_array = np.asarray(learner, dtype=np.float64)
+    shape = teacher_array.shape
+    if shape == learner_array.shape and len(shape) == 2 and mask.shape == (shape[0], 1):
+        mask = np.repeat(mask, shape[1])
+    else:
+        teacher_array, learner_array, mask = np.broadcast_arrays(teacher_array, learner_array, mask)
+        shape = teacher_array.shape
+    f_t, f_l = kernels.spring_rows(
+        teacher_array.ravel(), learner_array.ravel(), kernels.MODE_MASK, mask.ravel(), k_teacher, k_learner
+    )
+    return f_t.reshape(shape), f_l.reshape(shape)  # np.where's arrays, also 0-d
 
 
 def move_pair(
@@ -257,8 +282,13 @@ def noise_offsets(
 
 
 def apply_noise(target: FloatArray, offsets: FloatArray) -> FloatArray:
-    """The noisy view Ψ̃ = Ψ + offset of targets ``(n, 2)``, clipped to [4, 56] and rounded."""
-    return clip_round_targets(np.asarray(target, dtype=np.float64) + offsets)
+    """The noisy view Ψ̃ = Ψ + offset of targets ``(n, 2)``, clipped to [4, 56] and rounded
+    (float64; target and offsets broadcast)."""
+    aim = np.asarray(target, dtype=np.float64)
+    offset = np.asarray(offsets, dtype=np.float64)
+    if aim.shape != offset.shape:
+        aim, offset = np.broadcast_arrays(aim, offset)
+    return _unwrap(kernels.view_rows(aim.ravel(), offset.ravel()).reshape(aim.shape))  # type: ignore[no-any-return]
 
 
 def noisy_target(
@@ -280,17 +310,37 @@ def learner_reward(
 
     ``seen_target`` is the Ψ̃ the learner saw when it acted, ``learner`` its position after the
     move. d = max(‖Ψ̃ − Λ‖, 1e−12), plus 50·‖F_L‖ when connected (the reach test uses the plain
-    distance).
+    distance). Arrays ``(…, 2)`` broadcast (with the mask ``(n,)`` when ``connected`` is one); the
+    reward is float64, computed as numpy computed it (a float32 distance or force in float32).
     """
-    distance = _row_norm(np.asarray(seen_target) - np.asarray(learner))
-    reached = distance < REACH_RADIUS
-    distance = np.maximum(distance, MIN_DISTANCE)
+    seen, here = _own_float(seen_target), _own_float(learner)
+    single = np.float32 if seen.dtype == np.float32 and here.dtype == np.float32 else np.float64
+    arrays = [seen, here]
+    mode, mask = kernels.MODE_ALONE, _NO_MASK
     if isinstance(connected, np.ndarray):
-        # d + 0.0 = d exactly: the unconnected rows get the unconnected formula's numbers
-        distance = distance + np.where(connected, FORCE_PENALTY * _row_norm(learner_force), 0.0)
+        mode, mask = kernels.MODE_MASK, connected.astype(bool, copy=False)
     elif connected:
-        distance = distance + FORCE_PENALTY * _row_norm(learner_force)
-    return 1.0 / distance + REACH_BONUS * reached
+        mode = kernels.MODE_CONNECTED
+    force = here  # unused when alone
+    if mode != kernels.MODE_ALONE:
+        force = _own_float(learner_force)
+        arrays.append(force)
+    penalised = np.float32 if single is np.float32 and force.dtype == np.float32 else np.float64
+    shape = seen.shape
+    if any(a.shape != shape for a in arrays) or (mode == kernels.MODE_MASK and mask.shape != shape[:-1]):
+        extra = [mask.shape + (1,)] if mode == kernels.MODE_MASK else []
+        shape = np.broadcast_shapes(*(a.shape for a in arrays), *extra)
+    if len(shape) == 0 or shape[-1] != 2:
+        raise ValueError(f"learner_reward: positions and forces of shape {shape}: expected (..., 2)")
+    rows = [(a if a.shape == shape else np.broadcast_to(a, shape)).reshape(-1, 2) for a in arrays]
+    if mode == kernels.MODE_MASK and mask.shape != shape[:-1]:
+        mask = np.broadcast_to(mask, shape[:-1])
+    kind = force.dtype.type
+    reward = kernels.reward_rows(
+        rows[0], rows[1], rows[-1], mode, mask.ravel(), single(MIN_DISTANCE), single(1.0),
+        kind(FORCE_PENALTY), kind(0.0), penalised(1.0),
+    )
+    return _unwrap(reward.reshape(shape[:-1]))  # type: ignore[no-any-return]
 
 
 def heuristic_learner_action(
