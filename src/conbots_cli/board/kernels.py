@@ -331,16 +331,9 @@ def board_step_kernel(
         for j in range(2):
             ahead_target[i, j] = course[i, row, j]
             ahead_seen[i, j] = course[i, row, 2 + j]
-    new_teacher = np.empty((n, 2))
-    new_learner = np.empty((n, 2))
-    force = np.empty((n, 2))
-    reward = np.empty(n)
-    new_target = np.empty((n, 2))
-    new_seen = np.empty((n, 2))
-    advance_rows(
+    new_teacher, new_learner, force, reward, new_target, new_seen = step_kernel(
         teacher, learner, seen_before, teacher_action, learner_action, ahead_target, ahead_seen,
         False, mode, mask, k_teacher, k_learner, step_scale,
-        new_teacher, new_learner, force, reward, new_target, new_seen,
     )
     terminated = np.zeros(n, dtype=np.bool_)
     truncated = np.empty(n, dtype=np.bool_)
