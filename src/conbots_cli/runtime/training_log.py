@@ -117,10 +117,6 @@ def _cell(value: Any) -> str:
     return _cell(int(number)) if number.is_integer() and "int" in type(value).__name__ else _cell(number)
 
 
-_SUMMARY: Any = None
-"""``tensorboard``'s ``Summary`` protobuf class, imported when a writer is first opened."""
-
-
 def _kept_lines(path: Path, columns: Sequence[str], keep_through: int) -> list[str]:
     """The complete data lines of ``path`` whose ``unit`` is ≤ ``keep_through`` (none when the
     file is missing or has another header)."""
@@ -180,11 +176,10 @@ class TrainingLog:
             self._writer = self._open_tensorboard(Path(tensorboard_dir), kept)
 
     def _open_tensorboard(self, folder: Path, kept: Sequence[str]) -> Any:
-        global _SUMMARY
         from tensorboard.compat.proto.summary_pb2 import Summary  # optional: the tensorboard extra
         from torch.utils.tensorboard import SummaryWriter
 
-        _SUMMARY = Summary
+        self._summary = Summary
 
         purge = None
         if "steps" in self.columns:
@@ -228,10 +223,11 @@ class TrainingLog:
                 continue
             number = float(value)
             if not math.isnan(number):
-                values.append(_SUMMARY.Value(tag=self._tag_prefix + key, simple_value=number))
+                values.append(self._summary.Value(tag=self._tag_prefix + key, simple_value=number))
         if values:
             step = row.get("steps", row.get("timesteps"))
-            self._writer._get_file_writer().add_summary(_SUMMARY(value=values), None if step is None else int(step))
+            # what SummaryWriter.add_scalar does per scalar, with one summary for the row's scalars
+            self._writer._get_file_writer().add_summary(self._summary(value=values), None if step is None else int(step))
 
     def close(self) -> None:
         """Flush and close the file (and the TensorBoard writer); safe to call twice."""

@@ -17,9 +17,9 @@ number of torch calls, not arithmetic, so the two MLPs are evaluated together:
 
 Weights are kept as ``x @ W`` (the transpose of torch's ``Linear.weight``; a contiguous right
 operand is the faster ``bmm``). Every block is contiguous in one flat float32 buffer
-(:attr:`StackedActorCritic.flat`), block after block, padded to a multiple of 64 numbers, so the
-optimizer is five element-wise torch calls over one tensor (:meth:`StackedActorCritic.rmsprop_step`),
-and the gradients (:attr:`StackedActorCritic.grad_flat`) and RMSprop's ``square_avg`` have the same
+(:attr:`StackedActorCritic.flat`), block after block, padded to a multiple of 64 numbers, so
+clipping and RMSprop are one compiled pass over the buffers
+(:meth:`StackedActorCritic.clipped_rmsprop_step`), and the gradients (:attr:`StackedActorCritic.grad_flat`) and RMSprop's ``square_avg`` have the same
 layout. :meth:`StackedActorCritic.sb3_view` maps each of SB3's parameter names to a strided view
 ``(N, *SB3 shape)`` of any such buffer (the snapshots keep SB3's names and layout).
 
@@ -115,7 +115,6 @@ class StackedActorCritic:
         self._ws: list[tuple[Tensor, Tensor]] = []
         for k in range(1, self.depth):
             self._ws.append((self.params[f"layer{k}.bias"].view(2 * count, 1, self.width), self.params[f"layer{k}.weight"].view(2 * count, self.width, self.width)))
-        self._ones_cache: dict[tuple[int, int], Tensor] = {}
         self._block_offsets = np.array([b.offset for b in self.blocks.values()], dtype=np.int64)
         self._block_sizes = np.array([b.size // count for b in self.blocks.values()], dtype=np.int64)
         self._head = (self.params["head.bias"].view(2 * count, 1, self.actions), self.params["head.weight"].view(2 * count, self.width, self.actions))
@@ -210,34 +209,27 @@ class StackedActorCritic:
         ``grad_out`` ``(N, 2, B, A)`` (``[:, 0]``: the action means, ``[:, 1, :, 0]``: the values,
         the rest zero) and with respect to ``log_std`` ``(N, A)``, back through the forward pass
         of ``cache`` (∂tanh = 1 − h²), as one :class:`GradientTerm` per block: each layer's
-        inputs and the gradient at its outputs (module docstring of
-        :mod:`~conbots_cli.learners.population.kernels`). Nothing is written."""
+        inputs and the gradient at its outputs (:meth:`write_gradients` forms the gradients).
+        Nothing is written."""
         count, H, A = self.count, self.width, self.actions
         B = grad_out.shape[2]
         terms: list[GradientTerm] = []
         with torch.no_grad():
             delta = grad_out.reshape(2 * count, B, A)
             h = cache.hidden[-1]
-            terms += [GradientTerm("head.weight", h, delta, 1), GradientTerm("head.bias", self._ones(2 * count, B), delta, 1)]
+            terms += [GradientTerm("head.weight", delta, h), GradientTerm("head.bias", delta)]
             slopes = cache.slopes if cache.slopes is not None else [1.0 - a * a for a in cache.hidden]
             grad = torch.bmm(delta, self._head[1].transpose(1, 2))
             for k in range(self.depth - 1, 0, -1):
                 delta = grad * slopes[k]  # through layer k's tanh
                 below = cache.hidden[k - 1]
-                terms += [GradientTerm(f"layer{k}.weight", below, delta, 1), GradientTerm(f"layer{k}.bias", self._ones(2 * count, B), delta, 1)]
+                terms += [GradientTerm(f"layer{k}.weight", delta, below), GradientTerm(f"layer{k}.bias", delta)]
                 grad = torch.bmm(delta, self._ws[k - 1][1].transpose(1, 2))
             delta = grad * slopes[0]  # (2N, B, H), through layer 0's tanh
             delta = delta.view(count, 2, B, H).transpose(1, 2).reshape(count, B, 2 * H)
-            terms += [GradientTerm("layer0.weight", cache.x, delta, 0), GradientTerm("layer0.bias", self._ones(count, B), delta, 0)]
-            terms.append(GradientTerm("log_std", self._ones(count, 1), grad_log_std.reshape(count, 1, A), 0))
+            terms += [GradientTerm("layer0.weight", delta, cache.x), GradientTerm("layer0.bias", delta)]
+            terms.append(GradientTerm("log_std", grad_log_std.reshape(count, 1, A)))
         return terms
-
-    def _ones(self, matrices: int, rows: int) -> Tensor:
-        """A column of ones ``(matrices, rows, 1)``: a bias's input (cached)."""
-        key = (matrices, rows)
-        if key not in self._ones_cache:
-            self._ones_cache[key] = torch.ones(matrices, rows, 1)
-        return self._ones_cache[key]
 
     # -- the optimizer -------------------------------------------------------------------------
 
@@ -245,8 +237,9 @@ class StackedActorCritic:
         """Write the gradient of ``terms`` (:meth:`backward`) into :attr:`grad_flat`, every block
         overwritten: G = xᵀ·delta by ``bmm``, a bias's (input a column of ones) by a sum over the rows."""
         for term in terms:
-            target = self.grads[term.block].view(term.x.shape[0], term.x.shape[2], term.delta.shape[2])
-            if term.is_bias:
+            matrices, _, outputs = term.delta.shape
+            target = self.grads[term.block].view(matrices, -1, outputs)
+            if term.x is None:
                 torch.sum(term.delta, dim=1, keepdim=True, out=target)
             else:
                 torch.bmm(term.x.transpose(1, 2), term.delta, out=target)
@@ -271,17 +264,9 @@ class StackedActorCritic:
             g.mul_(coef.view(self.count, *([1] * (g.dim() - 1))))
         return total
 
-    def rmsprop_step(self, square_avg: Tensor, alpha: float, eps: float, lr: float) -> None:
-        """One step of torch's single-tensor RMSprop (no momentum, not centred) on :attr:`flat`
-        with :attr:`grad_flat`, as torch's calls (the reference of :meth:`clipped_rmsprop_step`);
-        ``square_avg`` is laid out as :attr:`flat`."""
-        with torch.no_grad():
-            square_avg.mul_(alpha).addcmul_(self.grad_flat, self.grad_flat, value=1 - alpha)
-            self.flat.addcdiv_(self.grad_flat, square_avg.sqrt().add_(eps), value=-lr)
-
     def clipped_rmsprop_step(self, terms: Sequence[GradientTerm], square_avg: Tensor, max_norm: float, alpha: float, eps: float, lr: float) -> Tensor:
         """Write the gradient of ``terms`` (:meth:`write_gradients`), then :meth:`clip_gradients`
-        and :meth:`rmsprop_step` in one compiled pass
+        and torch's single-tensor RMSprop step (no momentum, not centred) in one compiled pass
         (:func:`~conbots_cli.learners.population.kernels.clipped_rmsprop`: the same operations;
         :attr:`grad_flat` keeps the unclipped gradient). Returns ‖g‖ before clipping ``(N,)``."""
         self.write_gradients(terms)
@@ -296,19 +281,13 @@ class StackedActorCritic:
 
 @dataclass(frozen=True)
 class GradientTerm:
-    """One block's gradient as G_r = x_rᵀ · delta_r for its R matrices: ``x`` ``(R, B, in)`` the
-    layer's inputs, ``delta`` ``(R, B, out)`` the gradient at its outputs, matrix r of learner
-    ``r >> shift``."""
+    """One block's gradient as G_r = x_rᵀ · delta_r for its R matrices: ``delta`` ``(R, B, out)``
+    the gradient at the layer's outputs, ``x`` ``(R, B, in)`` its inputs; ``None`` for a bias or
+    ``log_std`` (an input of ones: G is the sum of the rows of ``delta``)."""
 
     block: str
-    x: Tensor
     delta: Tensor
-    shift: int
-
-    @property
-    def is_bias(self) -> bool:
-        """Whether the input is a column of ones (a bias, or ``log_std``): G is the sum of the rows of ``delta``."""
-        return self.block.endswith(".bias") or self.block == "log_std"
+    x: Tensor | None = None
 
 
 __all__ = ["Block", "ForwardCache", "GradientTerm", "StackedActorCritic", "PAD_TO"]
