@@ -16,8 +16,8 @@ starts a new file.
 TensorBoard: when ``tensorboard`` is importable (``pip install 'conbots[tensorboard]'``) and
 ``tensorboard_dir`` is given, every numeric column but the x-axis ones is also written as a
 scalar ``<tag_prefix><column>`` with global step ``steps`` (through
-``torch.utils.tensorboard.SummaryWriter``; one event per row holds all its scalars, as
-``add_scalar`` would write them one event each: 8× fewer protobufs to build). On resume the writer is opened with ``purge_step`` =
+:class:`~conbots_cli.runtime.event_file.EventFile`: one event per row holds all its scalars, and
+the rows given together are written with one call). On resume the file is opened with ``purge_step`` =
 the first step after the kept rows, so TensorBoard hides the events of the dropped rows.
 :class:`ScalarEvents` writes free-form metric dicts the same way (the teacher's iterations).
 
@@ -176,18 +176,14 @@ class TrainingLog:
             self._writer = self._open_tensorboard(Path(tensorboard_dir), kept)
 
     def _open_tensorboard(self, folder: Path, kept: Sequence[str]) -> Any:
-        from tensorboard.compat.proto.summary_pb2 import Summary  # optional: the tensorboard extra
-        from torch.utils.tensorboard import SummaryWriter
-
-        self._summary = Summary
+        from conbots_cli.runtime.event_file import EventFile  # needs the tensorboard extra
 
         purge = None
         if "steps" in self.columns:
             index = self.columns.index("steps")
             last = next(csv.reader([kept[-1]]))[index] if kept else ""
             purge = int(float(last)) + 1 if last else 0
-        folder.mkdir(parents=True, exist_ok=True)
-        return SummaryWriter(log_dir=str(folder), purge_step=purge)
+        return EventFile(folder, purge_step=purge)
 
     def write(self, row: Mapping[str, float | int | str | None]) -> None:
         """Append one row (keys ⊆ ``columns``; missing keys are empty cells) and flush it."""
@@ -210,24 +206,19 @@ class TrainingLog:
         self._stream.write(buffer.getvalue())
         self._stream.flush()
         if self._writer is not None:
-            for row in rows:
-                self._scalars(row)
+            self._writer.add_scalars([self._scalars(row) for row in rows])
 
-    def _scalars(self, row: Mapping[str, float | int | str | None]) -> None:
-        """The row's numeric cells as TensorBoard scalars at global step ``steps``: one event
-        holding one value per tag (what ``add_scalar`` writes, tag by tag, in one summary)."""
-        assert self._writer is not None
-        values = []
+    def _scalars(self, row: Mapping[str, float | int | str | None]) -> tuple[dict[str, float], int | None]:
+        """The row's numeric cells as TensorBoard scalars (tag → value) and its global step ``steps``."""
+        values = {}
         for key, value in row.items():
             if key in AXIS_COLUMNS or value is None or isinstance(value, str):
                 continue
             number = float(value)
             if not math.isnan(number):
-                values.append(self._summary.Value(tag=self._tag_prefix + key, simple_value=number))
-        if values:
-            step = row.get("steps", row.get("timesteps"))
-            # what SummaryWriter.add_scalar does per scalar, with one summary for the row's scalars
-            self._writer._get_file_writer().add_summary(self._summary(value=values), None if step is None else int(step))
+                values[self._tag_prefix + key] = number
+        step = row.get("steps", row.get("timesteps"))
+        return values, None if step is None else int(step)
 
     def close(self) -> None:
         """Flush and close the file (and the TensorBoard writer); safe to call twice."""
@@ -257,20 +248,21 @@ class ScalarEvents:
         self._writer = None
         self._prefix = tag_prefix
         if tensorboard_available():
-            from torch.utils.tensorboard import SummaryWriter  # optional: needs the tensorboard extra
+            from conbots_cli.runtime.event_file import EventFile  # needs the tensorboard extra
 
-            Path(folder).mkdir(parents=True, exist_ok=True)
-            self._writer = SummaryWriter(log_dir=str(folder), purge_step=purge_step)
+            self._writer = EventFile(folder, purge_step=purge_step)
 
     def write(self, metrics: Mapping[str, Any], step: int) -> None:
-        """One scalar per finite numeric entry of ``metrics`` (axis keys skipped) at ``step``."""
+        """The finite numeric entries of ``metrics`` (axis keys skipped) as scalars at ``step``, in one event."""
         if self._writer is None:
             return
+        scalars = {}
         for key, value in metrics.items():
             if key in AXIS_COLUMNS or isinstance(value, (str, bool)) or not isinstance(value, (int, float)):
                 continue
             if math.isfinite(float(value)):
-                self._writer.add_scalar(self._prefix + key, float(value), int(step))
+                scalars[self._prefix + key] = float(value)
+        self._writer.add_scalars([(scalars, int(step))])
 
     def close(self) -> None:
         if self._writer is not None:
