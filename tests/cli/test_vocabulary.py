@@ -92,6 +92,7 @@ CONCEPTS: dict[str, str] = {
     "--reference": "the condition every other is compared with",
     "--report-units": "the game units in the tables",
     "--rest": "seconds of rest after a trial",
+    "--score-units": "the game units whose snapshots are scored",
     "--robustness": "a robustness sweep's results",
     "--sd-ratio": "the SD ratio H4's power is computed for",
     "--seed": "the seed of the run",

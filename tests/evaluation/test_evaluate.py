@@ -271,6 +271,36 @@ def test_rerun_skips_finished_work_and_force_redoes_it(run_copy):
     assert pq.read_table(run_copy / "scores.parquet").to_pydict() == before
 
 
+def test_units_scores_only_those_snapshots_and_the_rest_is_added_later(run_copy, capsys):
+    """``--score-units 1`` of a run with units 0..1: only unit 1 is scored; a plain evaluate then adds unit 0
+    and keeps unit 1's parts (the same numbers as scoring both at once)."""
+    assert main(["evaluate", str(run_copy), "--task", "wesl", "--episodes", "2", "--view", "skill-alone", "--score-units", "1"]) == 0
+    capsys.readouterr()
+    table = pq.read_table(run_copy / "scores.parquet").to_pydict()
+    assert set(table["unit"]) == {1} and len(table["unit"]) == 2 * 2 * 2
+    rest = evaluate_run(run_copy, ["wesl"], views=["skill-alone"], episodes=2)
+    assert (rest.evaluated, rest.skipped, rest.missing_snapshots) == (4, 4, 0)
+    both = pq.read_table(run_copy / "scores.parquet").to_pydict()
+    assert set(both["unit"]) == {0, 1}
+    whole = evaluate_run(run_copy, ["wesl"], views=["skill-alone"], episodes=2, force=True)
+    assert whole.evaluated == 8 and pq.read_table(run_copy / "scores.parquet").to_pydict() == both
+    assert main(["evaluate", str(run_copy), "--task", "wesl", "--episodes", "2", "--score-units", "0,7"]) == 2
+    assert f"units to score 0,7: {run_copy} has snapshots of game units 0..1 only, not 7" in _error(capsys)
+    assert main(["evaluate", str(run_copy), "--task", "wesl", "--episodes", "2", "--score-units", "one"]) == 2
+    assert "--score-units 'one': expected game units: whole numbers >= 0, a comma list" in _error(capsys)
+
+
+def test_a_report_of_a_run_scored_at_some_units_says_so(run_copy, capsys):
+    from conbots_cli.reporting.report import build_report
+
+    evaluate_run(run_copy, ["fc"], views=["skill-alone"], episodes=2, units=[1])
+    result = build_report(run_copy)
+    note = next(note for note in result.notes if note.startswith("scored at game units 1 of the run's 0..1"))
+    assert f"`conbots evaluate {run_copy}` scores the others" in note
+    evaluate_run(run_copy, ["fc"], views=["skill-alone"], episodes=2)
+    assert not any(note.startswith("scored at game units") for note in build_report(run_copy).notes)
+
+
 def test_eval_noise_override_is_recorded(run_copy):
     evaluate_run(run_copy, ["fc"], episodes=2, noise="none")
     table = pq.read_table(run_copy / "scores.parquet").to_pydict()

@@ -223,6 +223,23 @@ def test_a_cell_is_learner_i_of_train_learner_then_evaluate(tmp_path: Path) -> N
         assert {r["seed"] for r in theirs} == {cell_seeds(config, cell)["init"]}
 
 
+def test_cells_are_scored_at_the_report_units_only(tmp_path: Path) -> None:
+    """The tables use the report units only, so the cells' evaluation scores no other; their
+    reports say so, and ``conbots evaluate CELL`` adds the rest."""
+    import pyarrow.parquet as pq
+
+    from conbots_cli.evaluation.run_evaluation import evaluate_run
+    from conbots_cli.reporting.report import build_report
+
+    run_sweep(tmp_path / "grid", tiny(levels=[6], tasks=["fc"], episodes={"fc": 2}, units=3, report_units=[3], steps_per_unit=20))
+    (cell,) = (tmp_path / "grid" / "cells").iterdir()
+    assert set(pq.read_table(cell / "scores.parquet").column("unit").to_pylist()) == {3}
+    assert any(note.startswith("scored at game units 3 of the run's 1..3") for note in build_report(cell).notes)
+    added = evaluate_run(cell, ["fc"], views=["skill-alone", "under-guidance"], episodes=2)
+    assert (added.evaluated, added.skipped) == (2 * 2 * 2, 2 * 2)  # units 1, 2 of the 2 chains in 2 views added
+    assert set(pq.read_table(cell / "scores.parquet").column("unit").to_pylist()) == {1, 2, 3}
+
+
 def test_a_missing_teacher_fails_before_any_work(tmp_path: Path) -> None:
     with pytest.raises(ConbotsError, match="nowhere"):
         run_sweep(tmp_path / "out", tiny(teacher=str(tmp_path / "nowhere")))

@@ -111,6 +111,8 @@ def test_a_teacher_table_is_trained_into_the_study_folder(tmp_path: Path) -> Non
     ('[evaluate]\nviews = ["alone"]\n', "unknown view 'alone'"),
     ('[findings]\ncorrection = "bonferroni"\n', "findings.correction"),
     ('[run]\nsteps_per_unit = -3\n', "cell run: steps_per_unit"),
+    ('[run]\nunits = 2\n[evaluate]\nunits = [2, 3]\n', "evaluate.units: unit 3 is not trained (cell cell has snapshots of game units 0..2)"),
+    ('[evaluate]\nunits = "1,x"\n', "evaluate.units: expected game units: whole numbers >= 0, a comma list"),
 ])
 def test_a_bad_study_file_gives_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, expected: str) -> None:
     path = write_study(tmp_path, text=text)

@@ -63,7 +63,7 @@ means_tables = medians_tables
 """The former name (the console shows medians, as the report does)."""
 
 
-FLAG_OF_FIELD = {"tasks": "--task", "views": "--view", "episodes": "--episodes", "noise.kind": "--noise",
+FLAG_OF_FIELD = {"tasks": "--task", "views": "--view", "episodes": "--episodes", "units": "--score-units", "noise.kind": "--noise",
                  "noise.level": "--noise-level", "seed": "--eval-seed", "teacher": "--teacher"}
 """The evaluation config's fields → the flag that sets each."""
 
@@ -107,6 +107,7 @@ def register(app: typer.Typer) -> None:
         coupling: str | None = deprecated_flag("--coupling", "--view"),
         retention: str | None = deprecated_flag("--retention", "--view"),
         episodes_text: str | None = episodes_flag(),
+        units: str | None = typer.Option(None, "--score-units", help="Game units whose snapshots are scored (comma list: 4,5); scores already there are kept.", rich_help_panel="Run", metavar="UNITS", show_default="every snapshot"),
         noise: str | None = typer.Option(None, "--noise", help="Learner's visual noise while evaluated: normal, uniform, uniform-redraw or none.", rich_help_panel="Environment", metavar="TYPE", show_default="the run's"),
         noise_level: float | None = typer.Option(None, "--noise-level", help="Size of that noise in board units (normal: SD; uniform: radius).", rich_help_panel="Environment", metavar='BOARD_UNITS', show_default="the type's"),
         eval_noise: str | None = deprecated_flag("--eval-noise", "--noise"),
@@ -137,6 +138,7 @@ def register(app: typer.Typer) -> None:
             "tasks": split_values(task) or None,
             "views": split_values(view) or None,
             "episodes": parse_episodes(episodes_text),
+            "units": units,
             "noise.kind": noise,
             "noise.level": noise_level,
             "seed": eval_seed,
@@ -180,6 +182,7 @@ def register(app: typer.Typer) -> None:
                     on_event=on_event,
                     on_plan=on_plan,
                     task_options=settings.task_options,
+                    units=settings.units,
                 )
         finally:
             progress.stop()

@@ -84,10 +84,10 @@ def print_estimate(config: Any, base: Path, source: str, out: Path | None, worke
         run = configs[cell.label]
         steps = config.seeds * len(run.conditions) * run.units * run.steps_per_unit
         steps_total += steps
-        snapshots_total += snapshots_of(run)
+        snapshots_total += snapshots_of(run, spec.units)
         console.print(f"  {cell.label}: {config.seeds} learners × {len(run.conditions)} conditions "
                       f"({', '.join(run.conditions)}) × {run.units} units × {run.steps_per_unit} steps = {steps:,} learner-steps; "
-                      f"evaluated: {snapshots_of(run)} snapshots × {views} views × "
+                      f"evaluated: {snapshots_of(run, spec.units)} snapshots × {views} views × "
                       + ", ".join(f"{count} {task}" for task, count in episodes.items()) + " episodes")
     if config.teachers:
         console.print(f"  teachers trained once: {', '.join(config.teachers)} (not in the estimate)")
@@ -99,7 +99,7 @@ def print_estimate(config: Any, base: Path, source: str, out: Path | None, worke
     console.print(f"training: {steps_total:,} learner-steps × {cost.text()} on {workers} worker(s) ≈ "
                   f"{training / 60:.1f} min ({training:.0f} s)")
     costs = measure_evaluation_cost(first, list(spec.tasks), list(spec.views), seed=spec.seed, task_options=spec.task_options)
-    per_cell = [evaluation_seconds(costs, snapshots_of(configs[cell.label]), episodes, views) for cell in cells]
+    per_cell = [evaluation_seconds(costs, snapshots_of(configs[cell.label], spec.units), episodes, views) for cell in cells]
     evaluation = parallel_seconds(per_cell, workers)
     console.print(f"evaluation: {snapshots_total:,} snapshots × {views} views × "
                   + ", ".join(f"{count} {task}" for task, count in episodes.items()) + " episodes; "

@@ -19,6 +19,27 @@ from conbots_cli.evaluation.views import parse_views
 from conbots_cli.runtime.config import Seed, StrictModel
 
 
+def parse_units(value: Any) -> tuple[int, ...] | None:
+    """Game units from a comma list (``"4,5"``), one number or a list: sorted, distinct, each a
+    whole number ≥ 0; ``None``/empty: every unit. ``ValueError`` names the value that is not one."""
+    if value is None:
+        return None
+    parts = value.split(",") if isinstance(value, str) else value if isinstance(value, (list, tuple)) else [value]
+    units = set()
+    for part in parts:
+        text = str(part).strip()
+        if not text:
+            continue
+        try:
+            unit = int(text)
+        except ValueError:
+            raise ValueError("expected game units: whole numbers >= 0, a comma list") from None
+        if isinstance(part, float) and part != unit or unit < 0:
+            raise ValueError("expected game units: whole numbers >= 0, a comma list")
+        units.add(unit)
+    return tuple(sorted(units)) or None
+
+
 class EvaluationNoise(StrictModel):
     """The learner's visual noise while evaluated; a field left out keeps the run's."""
 
@@ -33,6 +54,9 @@ class EvaluateConfig(StrictModel):
     views: tuple[str, ...] = Field((), description="skill-alone, with-demonstration, under-guidance (default: all three)")
     episodes: int | dict[str, int] | None = Field(
         None, description="episodes per task: one count for every task, or a table per task (default: each task's set)"
+    )
+    units: tuple[int, ...] | None = Field(
+        None, description="game units whose snapshots are scored (default: every snapshot of the run)"
     )
     noise: EvaluationNoise = Field(default_factory=EvaluationNoise)
     seed: Seed = Field(0, description="evaluation seed: the episode set and its noise")
@@ -58,6 +82,12 @@ class EvaluateConfig(StrictModel):
             raise ValueError(str(exc)) from None
         return tuple(view.name for view in chosen)
 
+    @field_validator("units", mode="before")
+    @classmethod
+    def _unit_list(cls, value: Any) -> Any:
+        """``"4,5"`` (a comma list, as ``--score-units`` takes) or a list → sorted distinct units ≥ 0."""
+        return parse_units(value)
+
     @field_validator("episodes")
     @classmethod
     def _positive_counts(cls, value: int | dict[str, int] | None) -> int | dict[str, int] | None:
@@ -69,4 +99,4 @@ class EvaluateConfig(StrictModel):
         return value
 
 
-__all__ = ["EvaluateConfig", "EvaluationNoise"]
+__all__ = ["EvaluateConfig", "EvaluationNoise", "parse_units"]

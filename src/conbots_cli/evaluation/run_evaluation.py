@@ -312,16 +312,17 @@ class EvaluateSummary:
 
 
 def snapshot_checksums(
-    layout: runs.RunLayout, config: LearnerRunConfig, damaged: list[str] | None = None
+    layout: runs.RunLayout, config: LearnerRunConfig, damaged: list[str] | None = None, units: Sequence[int] | None = None
 ) -> tuple[dict[tuple[int, str, int], str], int]:
-    """The weights' SHA-256 of every complete snapshot in the run's scope, by (learner, condition,
-    unit), and how many snapshots of the scope are missing. A snapshot that exists but is damaged
+    """The weights' SHA-256 of every complete snapshot in the run's scope (of ``units`` only, when
+    given), by (learner, condition, unit), and how many snapshots of the scope are missing. A snapshot that exists but is damaged
     (unreadable card, weights not matching it) is skipped too, but counted apart: its card's path
     goes into ``damaged`` (:attr:`EvaluateSummary.damaged`), so it is not reported as missing."""
     shas: dict[tuple[int, str, int], str] = {}
     missing = 0
+    scope = [u for u in range(config.first_unit, config.units + 1) if units is None or u in units]
     for learner, condition in iter_chains(config.learners, config.conditions):
-        for unit in range(config.first_unit, config.units + 1):
+        for unit in scope:
             stem = layout.snapshot_stem(learner, condition, unit)
             if not snapshots.snapshot_files(stem)[0].exists():
                 missing += 1
@@ -396,6 +397,7 @@ def evaluate_run(
     on_plan: Any = None,
     executor: Executor | None = None,
     task_options: Mapping[str, Mapping[str, Any]] | None = None,
+    units: Sequence[int] | None = None,
 ) -> EvaluateSummary:
     """Score every snapshot of the run at ``run_dir`` on each of ``tasks`` (see module docstring).
 
@@ -410,7 +412,8 @@ def evaluate_run(
     ``paths/<task>-<key>.npz`` (key: :attr:`EvaluationSettings.key`), and each evaluation's
     reference lines (:mod:`conbots_cli.evaluation.references`). ``on_plan(total)`` is called with
     the number of (snapshot, task) evaluations to do. ``task_options`` (per task name) override the
-    run's ``env.task_options`` for the evaluation episodes.
+    run's ``env.task_options`` for the evaluation episodes. ``units``: score only the snapshots of
+    these game units (default: every snapshot); scores of other units already there are kept.
     """
     if coupling is not None or retention is not None:
         if views:
@@ -432,6 +435,12 @@ def evaluate_run(
     if unknown:
         raise ConbotsError(f"--episodes: given for {', '.join(unknown)}, which is not evaluated here "
                            f"(--task {','.join(task.name for task in resolved)})")
+    if units is not None:
+        scope = range(config.first_unit, config.units + 1)
+        outside = [u for u in units if u not in scope]
+        if outside:
+            raise ConbotsError(f"units to score {','.join(map(str, units))}: {layout.root} has snapshots of game units "
+                               f"{scope.start}..{scope.stop - 1} only, not {','.join(map(str, outside))}")
     teacher_spec = run_teacher_spec(layout, manifest, teacher)
     attached = resolve_teacher(teacher_spec)  # a corrupt teacher fails here, before any work starts
 
@@ -461,7 +470,7 @@ def evaluate_run(
             )
 
     damaged: list[str] = []
-    shas, missing = snapshot_checksums(layout, config, damaged)
+    shas, missing = snapshot_checksums(layout, config, damaged, units)
     jobs, evaluated, skipped = plan_jobs(layout, manifest, config, all_settings, shas, teacher_spec, force)
     if on_plan is not None:
         on_plan(evaluated)

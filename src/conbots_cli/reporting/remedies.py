@@ -50,6 +50,10 @@ class Remedies:
             return "this play folder holds practice trials only: play the sessions to their retention trials"
         return f"run `conbots evaluate {self.folder}` (every view by default) and report again"
 
+    def score_every_unit(self) -> str:
+        """How to score the snapshots of every game unit of a run evaluated at some, as a clause."""
+        return f"`conbots evaluate {self.folder}` scores the others (finished evaluations are kept)"
+
     def add_references(self) -> str:
         """How to add the reference lines of a view, as a clause."""
         if self.play:

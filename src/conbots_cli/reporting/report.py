@@ -179,6 +179,21 @@ def _report_views(scores: RunScores, retention: str | None, notes: list[str]) ->
     return views
 
 
+def _unscored_units(scores: RunScores, notes: list[str]) -> None:
+    """A note when the scores hold fewer of the run's game units than it trained (an evaluation
+    with ``--units``): the curves and every test then cover the scored units only."""
+    config = scores.manifest.get("config") if isinstance(scores.manifest, Mapping) else None
+    if not isinstance(config, Mapping) or "play" in config or not isinstance(config.get("units"), int):
+        return
+    trained = range(0 if config.get("save_untrained", True) else 1, int(config["units"]) + 1)
+    scored = sorted({int(u) for u in scores.columns["unit"]})
+    if scored and set(trained) - set(scored):
+        shown = ", ".join(map(str, scored))
+        notes.append(f"scored at game units {shown} of the run's {trained.start}..{trained.stop - 1} (an evaluation with "
+                     f"--score-units): the curves, H1–H4 and H2's area cover those units only, and H3's first crossing is the "
+                     f"first scored unit above θ; {remedies_for(scores.root, scores.manifest).score_every_unit()}")
+
+
 def _check_overrides(tasks: Sequence[str], thresholds: Mapping[str, float], convergence_units: Mapping[str, int],
                      notes: list[str]) -> None:
     """One-line errors for overrides of unknown tasks or out of range; a note for each override."""
@@ -332,6 +347,7 @@ def build_report(
     notes = list(notes)
     views = _report_views(scores, retention, notes)
     tasks = _report_tasks(scores, [v.key for v in views], notes)
+    _unscored_units(scores, notes)
     thresholds, convergence_units = dict(thresholds or {}), dict(convergence_units or {})
     _check_overrides(tasks, thresholds, convergence_units, notes)
     options = {"test": ttest_name(equal_var), "equal_var": equal_var, "outliers": outliers,

@@ -91,6 +91,16 @@ class EvaluateSpec(StrictModel):
         return value
     seed: Seed = 0
     task_options: dict[str, dict[str, Any]] = Field(default_factory=dict)
+    units: tuple[int, ...] | None = Field(
+        None, description="game units whose snapshots are scored (default: every snapshot; the findings then cover these only)"
+    )
+
+    @field_validator("units", mode="before")
+    @classmethod
+    def _unit_list(cls, value: Any) -> Any:
+        from conbots_cli.evaluation.config import parse_units
+
+        return parse_units(value)
 
     @field_validator("views")
     @classmethod

@@ -106,9 +106,11 @@ def measure_step_cost(config: LearnerRunConfig, chains: int, steps: int = MEASUR
     return StepCost(seconds / (width * steps), width, steps, os.getloadavg()[0])
 
 
-def snapshots_of(config: LearnerRunConfig) -> int:
-    """Snapshots a run of ``config`` writes and ``conbots evaluate`` scores: chains × its units (unit 0 included when saved)."""
-    return config.learners * len(config.conditions) * (config.units - config.first_unit + 1)
+def snapshots_of(config: LearnerRunConfig, units: Sequence[int] | None = None) -> int:
+    """Snapshots of a run of ``config`` that ``conbots evaluate`` scores: chains × its units (unit 0
+    included when saved), or × those of ``units`` it has (an evaluation with ``--score-units``)."""
+    scope = range(config.first_unit, config.units + 1)
+    return config.learners * len(config.conditions) * len([u for u in scope if units is None or u in units])
 
 
 def measure_evaluation_cost(

@@ -46,8 +46,8 @@ FINDINGS_FORMAT = "conbots-study-findings"
 
 EFFECT_VIEW = "skill-alone"
 RELIANCE_VIEW = "with-demonstration − skill-alone"
-EFFECT_NAME = "connected − alone area under the similarity curve, units 1..U (similarity × units), H2's primary test"
-RELIANCE_NAME = "connected learners' loss when the teacher is hidden (with demonstration − skill alone, similarity, mean over units 1..U)"
+EFFECT_NAME = "connected − alone area under the similarity curve over the scored units 1..U (similarity × units), H2's primary test"
+RELIANCE_NAME = "connected learners' loss when the teacher is hidden (with demonstration − skill alone, similarity, mean over the scored units 1..U)"
 
 
 def _num(x: Any) -> float | None:
@@ -147,6 +147,7 @@ def study_findings(folder: str | Path) -> dict[str, Any]:
         "views": {"learned": EFFECT_VIEW, "effect": EFFECT_VIEW, "reliance": RELIANCE_VIEW},
         "definitions": {"effect": EFFECT_NAME, "reliance": RELIANCE_NAME,
                         "learned": "the condition's last unit against its own unit 0 (paired t-test), skill alone"},
+        "scored_units": study["evaluate"].get("units"),
         "rows": rows, "cells_missing": missing,
     })
 
@@ -216,7 +217,9 @@ def blocks(findings: Mapping[str, Any], figure: str | None) -> list[Any]:
         Para(f"One row per cell and task. Views: *did it learn* and *the teacher's effect* are the "
              f"**{EFFECT_VIEW}** view (no spring, teacher hidden); *reliance* is **{RELIANCE_VIEW}**. "
              f"The effect's p is adjusted across the {len(rows)} rows by {findings['correction']['name']}; "
-             f"the direction follows the adjusted p (α = {ALPHA})."),
+             f"the direction follows the adjusted p (α = {ALPHA})."
+             + (f" Every cell is scored at game units {', '.join(map(str, findings['scored_units']))} only (the study's "
+                "`[evaluate] units`): the areas and means run over those units." if findings.get("scored_units") else "")),
         Table(header, tuple(rows), f"effect: {EFFECT_NAME}; reliance: {RELIANCE_NAME}"),
     ]
     if figure is not None:

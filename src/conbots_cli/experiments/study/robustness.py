@@ -6,7 +6,9 @@ a :class:`~conbots_cli.experiments.study.config.StudyConfig`: one linked axis ``
 values are the grid's (noise type, level) pairs with their *setting seed*
 (:func:`~conbots_cli.experiments.robustness.setting_seed`), a base run with the grid's learner,
 board and units (no unit 0: the tables never use it), ``seeds`` = the grid's learners, and the
-evaluation of the grid (its tasks and episodes, its views, its ``eval_seed``). The shipped preset
+evaluation of the grid (its tasks and episodes, its views, its ``eval_seed``, and only the
+snapshots of its ``report_units``: the tables use no other, so a cell's report says it was scored
+at those units and ``conbots evaluate CELL`` adds the others). The shipped preset
 ``presets/robustness.toml`` is the paper's grid. A study cell is the learner run of which every
 grid cell of that setting is one chain: chain ``(i, condition)`` of the study cell is grid cell
 ``(type, level, condition, i)`` (the seeds derive from the run seed, the learner and the condition
@@ -62,7 +64,7 @@ def robustness_fields(config: RobustnessConfig) -> dict[str, Any]:
            "engine": config.engine}  # auto: the algorithm's default, or an existing cell's engine (train-learner's rule)
     return {"seeds": config.learners, "run": run, "axes": {"setting": settings},
             "evaluate": {"tasks": list(config.tasks), "views": list(config.scored_views), "episodes": dict(config.episodes),
-                         "seed": config.eval_seed,
+                         "seed": config.eval_seed, "units": list(config.report_units),
                          "task_options": {task: dict(options) for task, options in config.task_options.items()}}}
 
 

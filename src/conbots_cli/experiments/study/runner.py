@@ -148,6 +148,10 @@ def plan_study(study: StudyConfig, base: Path, out: Path, source: str = "study")
         get_task(name)
     for label, config in configs.items():
         get_task(config.env.task)
+        outside = [u for u in study.evaluate.units or () if not config.first_unit <= u <= config.units]
+        if outside:
+            raise ConbotsError(f"{source}: evaluate.units: unit {', '.join(map(str, outside))} is not trained "
+                               f"(cell {label} has snapshots of game units {config.first_unit}..{config.units})")
     for name, spec in study.teachers.items():
         expert = Path(spec.expert).expanduser()
         if not (expert if expert.is_absolute() else base / expert).is_file():
@@ -239,7 +243,7 @@ def run_study(
     def submit_evaluation(plan: CellPlan) -> None:
         spec = study.evaluate
         work.append(EvaluateWork(plan.cell.label, str(layout.cell_dir(plan.cell)), tuple(spec.tasks), tuple(spec.views),
-                                 spec.episodes, spec.seed, {k: dict(v) for k, v in spec.task_options.items()}))
+                                 spec.episodes, spec.seed, {k: dict(v) for k, v in spec.task_options.items()}, spec.units))
         owners.append(("evaluate", plan.cell.label))
 
     for name in teachers_needed:

@@ -46,6 +46,8 @@ class EvaluateWork:
     episodes: int | dict[str, int] | None
     seed: int
     task_options: dict[str, dict[str, Any]]
+    units: tuple[int, ...] | None = None
+    """Game units scored (``None``: every snapshot)."""
 
 
 def train_study_teacher(work: TeacherWork) -> str:
@@ -76,7 +78,7 @@ def evaluate_cell(work: EvaluateWork) -> dict[str, Any]:
     evaluated = skipped = 0
     for tasks, episodes in batches:
         summary = evaluate_run(work.run_dir, tasks, views=list(work.views), episodes=episodes, seed=work.seed, workers=1,
-                               task_options=work.task_options or None)
+                               task_options=work.task_options or None, units=work.units)
         evaluated, skipped = evaluated + summary.evaluated, skipped + summary.skipped
     return {"cell": work.cell, "evaluated": evaluated, "skipped": skipped}
 
