@@ -75,9 +75,9 @@ def test_alone_retention_reuses_an_earlier_guided_part(run, monkeypatch):
     rolled: list[tuple[str, str]] = []
     original = run_evaluation._rollout_units
 
-    def spy(config, layout, job, settings, *rest):
-        rolled.append((job.condition, settings.key))
-        return original(config, layout, job, settings, *rest)
+    def spy(config, layout, condition, settings, *rest):
+        rolled.append((condition, settings.key))
+        return original(config, layout, condition, settings, *rest)
 
     monkeypatch.setattr(run_evaluation, "_rollout_units", spy)
     summary = evaluate_run(run, ["fc"], episodes=2, coupling="none")

@@ -82,49 +82,87 @@ class EvalJob:
     work: tuple[tuple[dict[str, Any], tuple[int, ...]], ...]
 
 
+GROUP_CHAINS = 64
+"""Most chains whose snapshots roll out in one batch (:func:`group_jobs`)."""
+
+
+@dataclass(frozen=True)
+class EvalGroup:
+    """Chains of one condition with the same evaluations to do, evaluated together: per
+    evaluation, every snapshot still to score of every chain rolls out in one batch; picklable."""
+
+    jobs: tuple[EvalJob, ...]
+
+
+def group_jobs(jobs: Sequence[EvalJob], workers: int, largest: int = GROUP_CHAINS) -> list[EvalGroup]:
+    """``jobs`` in groups of one condition and the same evaluations (in the order of ``jobs``), each
+    of at most ``largest`` chains and of at most ⌈len(jobs) / workers⌉, so that every worker gets a
+    group when there are as many jobs. A snapshot's numbers do not depend on its group: the batch
+    policy and the board are batch-invariant (``docs/learners.md``, "Evaluation"; tested)."""
+    size = max(1, min(int(largest), -(-len(jobs) // max(1, int(workers)))))
+    kinds: dict[tuple[Any, ...], list[EvalJob]] = {}
+    for job in jobs:
+        key = (job.run_dir, job.teacher_spec, job.condition, tuple(json.dumps(data, sort_keys=True) for data, _ in job.work))
+        kinds.setdefault(key, []).append(job)
+    return [EvalGroup(tuple(members[start:start + size])) for members in kinds.values() for start in range(0, len(members), size)]
+
+
 def evaluate_chain(job: EvalJob, report: runs.Report, should_stop: runs.ShouldStop) -> list[tuple[str, str, int]]:
-    """Evaluate one chain's snapshots under each evaluation of ``job.work``; write one part per
-    (evaluation, snapshot). Returns (task, evaluation key, snapshots evaluated) per evaluation done.
+    """Evaluate one chain (:func:`evaluate_group` of a group of one)."""
+    return evaluate_group(EvalGroup((job,)), report, should_stop)
+
+
+def evaluate_group(group: EvalGroup, report: runs.Report, should_stop: runs.ShouldStop) -> list[tuple[str, str, int]]:
+    """Evaluate the snapshots of ``group``'s chains under each evaluation of their ``work``; write
+    one part per (evaluation, snapshot). Returns (task, evaluation key, snapshots evaluated) per
+    chain and evaluation done.
 
     Evaluations whose rollouts are the same computation share them: an alone learner has no spring
     in either coupling, so its guided and retention (teacher visible) parts are one rollout, written
     twice (:func:`rollout_key`), also when the other coupling was evaluated by an earlier call
     (:func:`stored_twin`).
     """
-    config = LearnerRunConfig.model_validate(job.config)
-    layout = runs.RunLayout(Path(job.run_dir))
+    first = group.jobs[0]
+    config = LearnerRunConfig.model_validate(first.config)
+    layout = runs.RunLayout(Path(first.run_dir))
     stiffness = config.env.coupling.resolve()
     done = []
-    shared: dict[tuple[Any, ...], dict[int, dict[str, np.ndarray]]] = {}
+    shared: dict[int, dict[tuple[Any, ...], dict[int, dict[str, np.ndarray]]]] = {job.learner: {} for job in group.jobs}
     with torch_threads(1), blas_threads(1):
-        teacher = resolve_teacher(job.teacher_spec)
-        loaded: dict[int, LearnerState] = {}
-        for data, units in job.work:
+        teacher = resolve_teacher(first.teacher_spec)
+        loaded: dict[tuple[int, int], LearnerState] = {}
+        for index, (data, _) in enumerate(first.work):
             if should_stop():
                 break
             settings = EvaluationSettings.model_validate(data)
-            connected = spring_acts(config, job.condition, settings.coupling)
-            results = shared.setdefault(rollout_key(settings, connected), {})
-            for unit in units:
-                if unit not in results:
-                    twin = stored_twin(layout, job, settings, connected, unit, config)
-                    if twin is not None:
-                        results[unit] = twin
-            todo = [unit for unit in units if unit not in results]
-            for unit in todo:
-                if unit not in loaded:
-                    loaded[unit] = snapshots.load_state(layout.snapshot_stem(job.learner, job.condition, unit))
+            connected = spring_acts(config, first.condition, settings.coupling)
+            key = rollout_key(settings, connected)
+            todo: dict[tuple[int, int], LearnerState] = {}
+            for job in group.jobs:
+                results = shared[job.learner].setdefault(key, {})
+                for unit in job.work[index][1]:
+                    if unit not in results:
+                        twin = stored_twin(layout, job, settings, connected, unit, config)
+                        if twin is not None:
+                            results[unit] = twin
+                    if unit not in results:
+                        if (job.learner, unit) not in loaded:
+                            loaded[job.learner, unit] = snapshots.load_state(layout.snapshot_stem(job.learner, job.condition, unit))
+                        todo[job.learner, unit] = loaded[job.learner, unit]
             if todo:
-                results.update(_rollout_units(config, layout, job, settings, teacher, stiffness, connected,
-                                              {unit: loaded[unit] for unit in todo}))
+                for (learner, unit), arrays in _rollout_units(config, layout, first.condition, settings, teacher, stiffness,
+                                                              connected, todo).items():
+                    shared[learner][key][unit] = arrays
             digest = settings.digest()
-            for unit in units:
-                write_part(
-                    layout.part_path(settings.task, settings.key, job.learner, job.condition, unit),
-                    {**results[unit], "settings_digest": np.asarray(digest)},
-                )
-            report(runs.Event("eval_done", job.learner, job.condition, -1, float(len(units)), settings.task))
-            done.append((settings.task, settings.key, len(units)))
+            for job in group.jobs:
+                units = job.work[index][1]
+                for unit in units:
+                    write_part(
+                        layout.part_path(settings.task, settings.key, job.learner, job.condition, unit),
+                        {**shared[job.learner][key][unit], "settings_digest": np.asarray(digest)},
+                    )
+                report(runs.Event("eval_done", job.learner, job.condition, -1, float(len(units)), settings.task))
+                done.append((settings.task, settings.key, len(units)))
     return done
 
 
@@ -194,21 +232,24 @@ def rollout_key(settings: EvaluationSettings, connected: bool) -> tuple[Any, ...
 
 
 def _rollout_units(
-    config: LearnerRunConfig, layout: runs.RunLayout, job: Any, settings: EvaluationSettings, teacher: Any,
-    stiffness: Any, connected: bool, states: Mapping[int, LearnerState],
-) -> dict[int, dict[str, np.ndarray]]:
-    """Roll the snapshots ``states`` (by unit) out together on the evaluation's episodes; per unit,
-    the arrays of its part (all but ``settings_digest``)."""
-    units = list(states)
+    config: LearnerRunConfig, layout: runs.RunLayout, condition: str, settings: EvaluationSettings, teacher: Any,
+    stiffness: Any, connected: bool, states: Mapping[tuple[int, int], LearnerState],
+) -> dict[tuple[int, int], dict[str, np.ndarray]]:
+    """Roll the ``condition`` snapshots ``states`` (by learner and unit) out together on the
+    evaluation's episodes; per (learner, unit), the arrays of its part (all but ``settings_digest``)."""
+    keys = list(states)
     try:
-        policy = config.algorithm.batch_policy([states[unit].tensors for unit in units])
+        policy = config.algorithm.batch_policy([states[key].tensors for key in keys])
     except ValueError as exc:
-        raise ConbotsError(f"learner snapshots of {layout.chain_dir(job.learner, job.condition)}: {exc}") from None
+        chains = sorted({layout.chain_dir(learner, condition) for learner, _ in keys})
+        raise ConbotsError(f"learner snapshots of {', '.join(map(str, chains))}: {exc}") from None
     task = get_task(settings.task)
     episodes = load_episodes(layout.evaluation_dir(settings.task, settings.key))
+    units = [unit for _, unit in keys]
+
     def condition_rows(count: int) -> ConditionRows:
         """The condition's guidance at each snapshot's unit, as trained (policy-major rows)."""
-        return guidance_rows(config, [job.condition] * (len(units) * count), [int(u) for u in np.repeat(units, count)])
+        return guidance_rows(config, [condition] * (len(units) * count), [int(u) for u in np.repeat(units, count)])
 
     guidance = condition_rows if connected else None
     scored = score_rollouts(
@@ -218,9 +259,9 @@ def _rollout_units(
     assert scored.teacher_paths is not None
     lengths = np.asarray([len(episode) for episode in episodes.episodes], dtype=np.int64)
     results = {}
-    for position, unit in enumerate(units):
-        card = states[unit].card
-        results[unit] = {
+    for position, key in enumerate(keys):
+        card = states[key].card
+        results[key] = {
             "similarity": scored.similarity[position],
             "distance": scored.distance[position],
             "lengths": lengths,
@@ -474,12 +515,13 @@ def evaluate_run(
     jobs, evaluated, skipped = plan_jobs(layout, manifest, config, all_settings, shas, teacher_spec, force)
     if on_plan is not None:
         on_plan(evaluated)
+    groups = group_jobs(jobs, int(getattr(executor, "workers", None) or 1) if executor is not None else workers)
     if executor is not None:
-        run_ordered(executor, evaluate_chain, jobs, on_event)
+        run_ordered(executor, evaluate_group, groups, on_event)
     else:
-        runs.run_jobs(evaluate_chain, jobs, workers, on_event)
+        runs.run_jobs(evaluate_group, groups, workers, on_event)
     tables, means, medians = assemble_scores(layout, config, manifest)
     return EvaluateSummary(layout.root, evaluated, skipped, missing, tables, means, damaged, medians)
 
 
-__all__ = ["EvalJob", "EvaluateSummary", "evaluate_chain", "evaluate_run", "open_evaluation", "run_teacher_spec"]
+__all__ = ["EvalGroup", "EvalJob", "EvaluateSummary", "evaluate_chain", "evaluate_group", "group_jobs", "evaluate_run", "open_evaluation", "run_teacher_spec"]
