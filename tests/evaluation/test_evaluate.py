@@ -426,3 +426,38 @@ def test_parts_round_trip_at_the_fast_compression_level(tmp_path):
         assert back[name].dtype == value.dtype and back[name].tobytes() == value.tobytes()
     with np.load(tmp_path / "part.npz", allow_pickle=False) as plain:  # numpy's own reader
         assert plain["points"].tobytes() == data["points"].tobytes()
+
+
+def test_group_jobs_keeps_conditions_and_evaluations_apart_and_feeds_every_worker():
+    from conbots_cli.evaluation.run_evaluation import EvalJob, group_jobs
+
+    work = (({"task": "fc"}, (1, 2)),)
+    jobs = [EvalJob("run", {}, "oracle", learner, condition, work) for condition in ("connected", "alone") for learner in range(5)]
+    jobs.append(EvalJob("run", {}, "oracle", 9, "alone", (({"task": "wesl"}, (1,)),)))
+    groups = group_jobs(jobs, workers=1)
+    assert [[(j.learner, j.condition) for j in g.jobs] for g in groups] == [
+        [(k, "connected") for k in range(5)], [(k, "alone") for k in range(5)], [(9, "alone")]]
+    assert [len(g.jobs) for g in group_jobs(jobs, workers=4)] == [3, 2, 3, 2, 1]
+    assert [len(g.jobs) for g in group_jobs(jobs, workers=1, largest=2)] == [2, 2, 1, 2, 2, 1, 1]
+    assert group_jobs([], workers=2) == []
+
+
+def test_chains_rolled_out_together_give_the_parts_of_chains_rolled_out_alone(run_copy, tmp_path, monkeypatch):
+    """The grouped evaluation (both learners of a condition in one batch) writes the bytes that one
+    chain at a time writes, in every view (guided rollouts included)."""
+    from conbots_cli.evaluation import run_evaluation
+
+    single = tmp_path / "single"
+    shutil.copytree(run_copy, single)
+    evaluate_run(run_copy, ["fc", "wesl"], episodes=3)
+    original = run_evaluation.group_jobs
+    monkeypatch.setattr(run_evaluation, "group_jobs", lambda jobs, workers: original(jobs, workers, largest=1))
+    evaluate_run(single, ["fc", "wesl"], episodes=3)
+    parts = sorted(path.relative_to(run_copy) for path in (run_copy / "evaluations").rglob("*.npz"))
+    assert len(parts) > 2 * 2 * 2 * 6
+    for part in parts:
+        with np.load(run_copy / part) as grouped, np.load(single / part) as alone:
+            assert sorted(grouped.files) == sorted(alone.files)
+            for name in grouped.files:
+                np.testing.assert_array_equal(grouped[name], alone[name], err_msg=f"{part}: {name}")
+    assert (run_copy / "scores.parquet").read_bytes() == (single / "scores.parquet").read_bytes()
