@@ -437,7 +437,8 @@ def test_group_jobs_keeps_conditions_and_evaluations_apart_and_feeds_every_worke
     groups = group_jobs(jobs, workers=1)
     assert [[(j.learner, j.condition) for j in g.jobs] for g in groups] == [
         [(k, "connected") for k in range(5)], [(k, "alone") for k in range(5)], [(9, "alone")]]
-    assert [len(g.jobs) for g in group_jobs(jobs, workers=4)] == [3, 2, 3, 2, 1]
+    assert [len(g.jobs) for g in group_jobs(jobs, workers=2)] == [3, 2, 3, 2, 1]
+    assert [len(g.jobs) for g in group_jobs(jobs, workers=4)] == [2, 2, 1, 2, 2, 1, 1]
     assert [len(g.jobs) for g in group_jobs(jobs, workers=1, largest=2)] == [2, 2, 1, 2, 2, 1, 1]
     assert group_jobs([], workers=2) == []
 

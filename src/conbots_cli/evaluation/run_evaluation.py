@@ -95,16 +95,20 @@ class EvalGroup:
 
 
 def group_jobs(jobs: Sequence[EvalJob], workers: int, largest: int = GROUP_CHAINS) -> list[EvalGroup]:
-    """``jobs`` in groups of one condition and the same evaluations (in the order of ``jobs``), each
-    of at most ``largest`` chains and of at most ⌈len(jobs) / workers⌉, so that every worker gets a
-    group when there are as many jobs. A snapshot's numbers do not depend on its group: the batch
-    policy and the board are batch-invariant (``docs/learners.md``, "Evaluation"; tested)."""
-    size = max(1, min(int(largest), -(-len(jobs) // max(1, int(workers)))))
+    """``jobs`` in groups of one condition and the same evaluations (in the order of ``jobs``):
+    each such kind split into ``workers`` groups or more (when it has that many chains; the
+    conditions' costs differ, so every worker gets a share of each), of at most ``largest`` chains.
+    A snapshot's numbers do not depend on its group: the batch policy and the board are
+    batch-invariant (``docs/learners.md``, "Evaluation"; tested)."""
     kinds: dict[tuple[Any, ...], list[EvalJob]] = {}
     for job in jobs:
         key = (job.run_dir, job.teacher_spec, job.condition, tuple(json.dumps(data, sort_keys=True) for data, _ in job.work))
         kinds.setdefault(key, []).append(job)
-    return [EvalGroup(tuple(members[start:start + size])) for members in kinds.values() for start in range(0, len(members), size)]
+    groups = []
+    for members in kinds.values():
+        size = max(1, min(int(largest), -(-len(members) // max(1, int(workers)))))
+        groups += [EvalGroup(tuple(members[start:start + size])) for start in range(0, len(members), size)]
+    return groups
 
 
 def evaluate_chain(job: EvalJob, report: runs.Report, should_stop: runs.ShouldStop) -> list[tuple[str, str, int]]:
