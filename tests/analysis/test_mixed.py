@@ -44,11 +44,13 @@ def test_independent_groups_terms_are_the_split_plot_f_tests():
     # between-learner term: Student's t on the learner means, squared
     t = sps.ttest_ind(CONN.mean(axis=1), ALONE.mean(axis=1))
     assert result.condition.statistic == pytest.approx(t.statistic ** 2) and result.condition.p_value == pytest.approx(t.pvalue)
-    # the variance term: F of the post-convergence learner means' variances, two-sided
-    f = np.var(CONN[:, 3:].mean(axis=1), ddof=1) / np.var(ALONE[:, 3:].mean(axis=1), ddof=1)
-    assert result.variance.statistic == pytest.approx(f)
-    assert result.variance.p_value == pytest.approx(2 * min(sps.f.cdf(f, 7, 7), sps.f.sf(f, 7, 7)))
+    # the variance term: Brown–Forsythe (H4's primary) of the post-convergence learner means, on (1, N − 2) df
+    bf = sps.levene(CONN[:, 3:].mean(axis=1), ALONE[:, 3:].mean(axis=1), center="median")
+    assert result.variance.statistic == pytest.approx(bf.statistic) and result.variance.p_value == pytest.approx(bf.pvalue)
+    assert (result.variance.df1, result.variance.df2) == (1, 14) and "Brown–Forsythe" in result.variance.words
     assert "units > 3" in result.variance.name and "any change in the gap" in result.interaction.words
+    paired = mixed.mixed_model(CONN, ALONE, paired=True, correlation="independent", convergence_unit=3)
+    assert paired.variance.p_value == pytest.approx(bf.pvalue) and "pairing ignored" in paired.variance.words
 
 
 def test_learner_sd_is_the_reml_estimate():

@@ -21,11 +21,11 @@ Terms (each worded for what it tests):
 * **learner variance** (F = MS learner / MS residual): is there a learner effect at all; its
   boundary (variance 0) is the null of this exact F, so no "on its boundary" warning is needed;
   the estimate is reported as 0 when MS learner ≤ MS residual;
-* **per-condition learner variance, units after convergence** (H4 in the model): the ratio of
-  the variances of the learner means over the units > the convergence unit; independent groups:
-  the F test of two variances (df n+ − 1, n− − 1); paired: the Pitman–Morgan test (correlation
-  of the pair sums and differences, t on n − 2 df). Exact under normality; Brown–Forsythe (H4's
-  primary) does not need it.
+* **per-condition learner variance, units after convergence** (H4 in the model): do the
+  learner means over the units > the convergence unit differ in spread between the conditions;
+  Brown–Forsythe on (1, N − 2) df in both designs (paired: the pairing ignored), H4's primary test.
+  The normal-theory tests (the F test of two variances; paired: Pitman–Morgan) need normality and
+  rejected 10.7 % of true nulls with heavy tails (issue 27).
 
 Residual correlation (``correlation=``): ``"greenhouse-geisser"`` (default) scales the within-
 learner terms' df by Greenhouse–Geisser's ε estimated from the within-learner covariance of the
@@ -89,19 +89,19 @@ def _two_sided_f_ratio(x: NDArray[np.float64], y: NDArray[np.float64]) -> tuple[
 
 
 def _variance_term(mc: NDArray[np.float64], ma: NDArray[np.float64], paired: bool, convergence_unit: int) -> FTest:
+    """Brown–Forsythe (median-centred Levene, ``scipy.stats.levene(center="median")``) of the
+    learner means ``mc`` (connected) and ``ma`` (alone) over the units after convergence, on
+    (1, N − 2) df, in both designs (paired: the pairing ignored, which makes it conservative under
+    positive pairing): H4's primary test. The normal-theory tests it replaces (the F test of two
+    variances; paired: Pitman–Morgan) rejected 10.7 % of true nulls with heavy tails (issue 27)."""
     name = f"per-condition learner variance, units > {convergence_unit}"
-    if paired:
-        s, d = mc + ma, mc - ma
-        if np.ptp(s) == 0 or np.ptp(d) == 0 or mc.size < 3:
-            return FTest(name, "Pitman–Morgan test of equal variances (paired)", math.nan, 1, mc.size - 2, math.nan,
-                         "t")
-        r = float(np.corrcoef(s, d)[0, 1])
-        df = mc.size - 2
-        t = r * math.sqrt(df) / math.sqrt(max(1e-300, 1 - r * r))
-        return FTest(name, "Pitman–Morgan test of equal variances (paired)", t, 1, df,
-                     float(2 * sps.t.sf(abs(t), df)), "t")
-    stat, df1, df2, p = _two_sided_f_ratio(mc, ma)
-    return FTest(name, "F test of var(+) / var(−) of the learner means, two-sided", stat, df1, df2, p)
+    words = ("do the conditions' learner means after convergence differ in spread (Brown–Forsythe, H4's primary test"
+             + ("; the pairing ignored" if paired else "") + ")")
+    df2 = mc.size + ma.size - 2
+    if mc.size < 2 or ma.size < 2 or (np.ptp(mc) == 0 and np.ptp(ma) == 0):
+        return FTest(name, words, math.nan, 1, df2, math.nan)
+    statistic, p_value = sps.levene(mc, ma, center="median")
+    return FTest(name, words, float(statistic), 1, df2, float(p_value))
 
 
 def mixed_model(conn: NDArray[np.float64], alone: NDArray[np.float64], *, paired: bool = False,
