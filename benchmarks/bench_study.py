@@ -3,7 +3,7 @@
 Usage::
 
     nice -n 10 .venv/bin/python benchmarks/bench_study.py [--out out/bench-study] [--workers 2]
-        [--seeds 5] [--units 5] [--steps 1500] [--episodes 10] [--modes one-by-one,local,ray]
+        [--seeds 5] [--units 5] [--steps 1500] [--episodes 10] [--modes one-by-one,local,ray,ray-node]
 
 The grid is ``examples/studies/modalities.toml`` (4 modalities × 2 conditions × ``--seeds`` seeds ×
 ``--units`` units of ``--steps`` steps, oracle teacher), evaluated on ``--episodes`` FC episodes in
@@ -14,13 +14,16 @@ through the command line a user would type:
   ``conbots evaluate CELL --task fc --episodes E --workers W`` (the hand-made loop the study replaces);
 * ``local`` — ``conbots study STUDY --workers W`` (local processes);
 * ``ray`` — ``conbots study STUDY --executor ray --workers W`` (a private Ray instance of W CPUs
-  on this node).
+  on this node, started by the study: its start-up is in the time);
+* ``ray-node`` — ``conbots study STUDY --executor ray --address ADDR`` on a one-node Ray cluster of
+  W CPUs started before the clock starts (``ray start --head``, ``tests/experiments/ray_cluster.py``),
+  as a study on a running cluster is: the cluster's own start is not the study's cost.
 
 Throughput = learner-steps trained (cells × learners × conditions × units × steps) / wall seconds of
 the whole thing (training and evaluation, start-up included). The script checks that every cell's
 ``scores.parquet`` is the same bytes in all three, prints the machine, the load average before and
 after each mode and one table. Targets (issue 24): local study ≥ one-by-one; Ray ≤ 15 % slower than
-local.
+local (both Ray modes are compared with local processes).
 """
 
 from __future__ import annotations
@@ -67,7 +70,7 @@ def main() -> None:
     parser.add_argument("--units", type=int, default=5)
     parser.add_argument("--steps", type=int, default=1500)
     parser.add_argument("--episodes", type=int, default=10)
-    parser.add_argument("--modes", default="one-by-one,local,ray")
+    parser.add_argument("--modes", default="one-by-one,local,ray,ray-node")
     args = parser.parse_args()
 
     sys.path.insert(0, str(ROOT / "src"))
@@ -90,6 +93,12 @@ def main() -> None:
     results: dict[str, dict[str, float]] = {}
     digests: dict[str, dict[str, str]] = {}
     for mode in [m.strip() for m in args.modes.split(",") if m.strip()]:
+        cluster = None
+        if mode == "ray-node":
+            sys.path.insert(0, str(ROOT / "tests" / "experiments"))
+            from ray_cluster import Cluster
+
+            cluster = Cluster(out / "cluster", cpus=args.workers, nodes=1).start()
         load_before = os.getloadavg()[0]
         started = time.perf_counter()
         if mode == "one-by-one":
@@ -104,9 +113,17 @@ def main() -> None:
         elif mode in ("local", "ray"):
             conbots("study", str(study_file), "--out", str(out / mode), "--executor", mode, "--workers", str(args.workers))
             digests[mode] = cell_digests(out / mode / "cells")
+        elif mode == "ray-node" and cluster is not None:
+            try:
+                conbots("study", str(study_file), "--out", str(out / mode), "--executor", "ray", "--address", cluster.address)
+            finally:
+                seconds = time.perf_counter() - started
+                cluster.stop()
+            digests[mode] = cell_digests(out / mode / "cells")
         else:
-            raise SystemExit(f"--modes {mode!r}: expected one-by-one, local or ray")
-        seconds = time.perf_counter() - started
+            raise SystemExit(f"--modes {mode!r}: expected one-by-one, local, ray or ray-node")
+        if cluster is None:
+            seconds = time.perf_counter() - started
         results[mode] = {"seconds": seconds, "rate": steps / seconds, "load_before": load_before, "load_after": os.getloadavg()[0]}
         print(f"{mode}: {seconds:.1f} s, {steps / seconds:,.0f} learner-steps/s (load {load_before:.1f} → {results[mode]['load_after']:.1f})",
               flush=True)
@@ -118,8 +135,10 @@ def main() -> None:
     for mode, r in results.items():
         ratio = f"{r['rate'] / base_rate:.2f}×" if base_rate else "—"
         print(f"| {mode} | {r['seconds']:.1f} | {r['rate']:,.0f} | {ratio} | {r['load_before']:.1f} → {r['load_after']:.1f} |")
-    if "local" in results and "ray" in results:
-        print(f"\nRay vs local processes: {100 * (results['ray']['seconds'] / results['local']['seconds'] - 1):+.1f} % wall time")
+    for ray_mode, words in (("ray", "a private Ray instance (its start-up included)"), ("ray-node", "a running one-node Ray cluster")):
+        if "local" in results and ray_mode in results:
+            print(f"\nRay vs local processes, {words}: "
+                  f"{100 * (results[ray_mode]['seconds'] / results['local']['seconds'] - 1):+.1f} % wall time")
     if not same:
         raise SystemExit("the modes' cells differ")
 

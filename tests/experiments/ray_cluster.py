@@ -64,11 +64,12 @@ def processes_under(folder: Path) -> list[tuple[int, list[str]]]:
 
 @dataclass
 class Cluster:
-    """A head node and one worker node, each with ``cpus`` CPUs."""
+    """A head node and one worker node, each with ``cpus`` CPUs (``nodes=1``: the head only)."""
 
     root: Path
     cpus: int = 1
     address: str = ""
+    nodes: int = 2
     head_dir: Path = field(init=False)
     worker_dir: Path = field(init=False)
 
@@ -86,9 +87,10 @@ class Cluster:
                         "--temp-dir", str(self.head_dir), *common, *_node_ports((low, low + 99))],
                        check=True, env=env, capture_output=True, timeout=180)
         self.address = f"127.0.0.1:{port}"
-        subprocess.run([str(RAY), "start", "--address", self.address, "--temp-dir", str(self.worker_dir), *common,
-                        *_node_ports((low + 100, low + 199))], check=True, env=env, capture_output=True, timeout=180)
-        self.wait_for_nodes(2)
+        if self.nodes > 1:
+            subprocess.run([str(RAY), "start", "--address", self.address, "--temp-dir", str(self.worker_dir), *common,
+                            *_node_ports((low + 100, low + 199))], check=True, env=env, capture_output=True, timeout=180)
+        self.wait_for_nodes(self.nodes)
         return self
 
     def alive_nodes(self) -> int:
