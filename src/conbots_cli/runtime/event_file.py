@@ -11,7 +11,7 @@ crashed run wrote from that step on.
 Why not ``SummaryWriter``: it hands every event to a writer thread through a ten-item queue, and
 TensorBoard without TensorFlow checksums each record with a pure-Python CRC-32C. A learner chain
 writes one event per update (300 per game unit of 1500 steps): a population of 20 chains
-training the robustness grid's five game units took 8.0 CPU s with ``SummaryWriter`` and 4.5 s
+training the robustness grid's five game units took 8.0 CPU s with ``SummaryWriter`` and 4.7 s
 with this file, most of the difference spent switching between the two threads
 (``benchmarks/README.md``). Here a batch of events (a game unit's rows) is framed in
 memory and written with one call, with ``google-crc32c``'s C implementation of the checksum (the
