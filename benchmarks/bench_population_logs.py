@@ -18,16 +18,13 @@ training logs identical: yes|no``.
 from __future__ import annotations
 
 import argparse
-import io
 import json
 import os
 import shutil
 import subprocess
 import sys
-import tarfile
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
 DEFAULT_REFS = ("before=0955b6d", "candidate=HEAD")
 
 WORKER = r"""
@@ -38,6 +35,8 @@ from conbots_cli.experiments.study.robustness import robustness_study
 from conbots_cli.experiments.study.runner import StudyLayout, plan_study
 from conbots_cli.experiments.study.work import run_work
 from conbots_cli.learners.training import prepare_run
+
+from git_source import source_of  # noqa: E402  (benchmarks/: the scripts' own folder is on sys.path)
 
 out = Path(sys.argv[1])
 study = robustness_study(RobustnessConfig.model_validate({}).resolved())
@@ -50,17 +49,6 @@ for cell in cells[:2]:
     seconds.append(time.process_time() - started)
 print(json.dumps(seconds))
 """
-
-
-def source_of(ref: str, into: Path) -> Path:
-    """``src/`` of ``ref`` extracted into ``into``; returns the ``src`` folder."""
-    if into.exists():
-        shutil.rmtree(into)
-    into.mkdir(parents=True)
-    archive = subprocess.run(["git", "-C", str(REPO), "archive", ref, "src"], check=True, capture_output=True).stdout
-    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
-        tar.extractall(into, filter="data")
-    return into / "src"
 
 
 def main() -> None:

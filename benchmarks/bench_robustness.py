@@ -21,30 +21,18 @@ with the first ref's. The last line reads ``robustness: NAME wall s / CPU s, …
 from __future__ import annotations
 
 import argparse
-import io
 import os
 import resource
 import shutil
 import subprocess
 import sys
-import tarfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+from git_source import source_of  # noqa: E402  (benchmarks/: the scripts' own folder is on sys.path)
+
 TABLES = ("robustness.json", "robustness.csv", "robustness.md", "robustness.png", "scores.parquet", "scores.csv")
 DEFAULT_REFS = ("sweep=3a6471f^", "before=0955b6d", "candidate=HEAD")
-
-
-def source_of(ref: str, into: Path) -> Path:
-    """``src/`` of ``ref`` extracted into ``into``; returns the ``src`` folder."""
-    if into.exists():
-        shutil.rmtree(into)
-    into.mkdir(parents=True)
-    archive = subprocess.run(["git", "-C", str(REPO), "archive", ref, "src"], check=True, capture_output=True).stdout
-    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
-        tar.extractall(into, filter="data")
-    return into / "src"
 
 
 def cpu_of_children() -> float:

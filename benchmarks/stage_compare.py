@@ -31,30 +31,19 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import io
 import os
 import re
 import shutil
 import subprocess
 import sys
-import tarfile
 from pathlib import Path
+
+from git_source import source_of  # noqa: E402  (benchmarks/: the scripts' own folder is on sys.path)
 
 REPO = Path(__file__).resolve().parents[1]
 STAGES = ("recordings", "expert", "teacher", "learners", "evaluate", "report")
 SEEDED = ("recordings", "expert", "teacher")
 REPORT_TEXTS = ("report.json", "report.md", "report.html", "tests.txt")
-
-
-def source_of(ref: str, into: Path) -> Path:
-    """``src/`` of ``ref`` extracted into ``into``; returns the ``src`` folder."""
-    if into.exists():
-        shutil.rmtree(into)
-    into.mkdir(parents=True)
-    archive = subprocess.run(["git", "-C", str(REPO), "archive", ref, "src"], check=True, capture_output=True).stdout
-    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
-        tar.extractall(into, filter="data")
-    return into / "src"
 
 
 def seed(folder: Path, source: Path) -> None:
