@@ -290,14 +290,19 @@ def test_units_scores_only_those_snapshots_and_the_rest_is_added_later(run_copy,
     assert "--score-units 'one': expected game units: whole numbers >= 0, a comma list" in _error(capsys)
 
 
-def test_a_report_of_a_run_scored_at_some_units_says_so(run_copy, capsys):
+def test_a_report_of_a_run_scored_at_some_units_says_so_and_its_command_scores_the_rest(run_copy, capsys):
+    import shlex
+
     from conbots_cli.reporting.report import build_report
 
-    evaluate_run(run_copy, ["fc"], views=["skill-alone"], episodes=2, units=[1])
+    evaluate_run(run_copy, ["fc"], views=["skill-alone"], episodes=2, seed=3, units=[1])
     result = build_report(run_copy)
     note = next(note for note in result.notes if note.startswith("scored at game units 1 of the run's 0..1"))
-    assert f"`conbots evaluate {run_copy}` scores the others" in note
-    evaluate_run(run_copy, ["fc"], views=["skill-alone"], episodes=2)
+    command = note.split("`")[1]
+    assert command == f"conbots evaluate {run_copy} --view skill-alone --episodes fc=2 --eval-seed 3"
+    assert main(shlex.split(command)[1:]) == 0  # the same settings: evaluate takes them, and adds unit 0
+    capsys.readouterr()
+    assert set(pq.read_table(run_copy / "scores.parquet").column("unit").to_pylist()) == {0, 1}
     assert not any(note.startswith("scored at game units") for note in build_report(run_copy).notes)
 
 
@@ -462,3 +467,20 @@ def test_chains_rolled_out_together_give_the_parts_of_chains_rolled_out_alone(ru
             for name in grouped.files:
                 np.testing.assert_array_equal(grouped[name], alone[name], err_msg=f"{part}: {name}")
     assert (run_copy / "scores.parquet").read_bytes() == (single / "scores.parquet").read_bytes()
+
+
+def test_repeat_flags_give_back_every_recorded_setting(run_copy):
+    from conbots_cli.evaluation.recorded import repeat_flags
+    from conbots_cli.runtime.runs import require_manifest
+
+    evaluate_run(run_copy, ["fc", "wesl"], views=["with-demonstration", "skill-alone"], episodes={"fc": 2, "wesl": 3},
+                 noise="uniform", noise_level=4.0, task_options={"fc": {"offset": "random"}})
+    flags = repeat_flags(run_copy, require_manifest(RunLayout(run_copy)))
+    assert flags == ["--task", "fc,wesl", "--view", "skill-alone,with-demonstration", "--episodes", "fc=2,wesl=3",
+                     "--noise", "uniform", "--noise-level", "4", "--task-option", "fc.offset=random"]
+    again = main(["evaluate", str(run_copy), *flags])
+    assert again == 0
+    rerun = evaluate_run(run_copy, ["fc", "wesl"], views=["with-demonstration", "skill-alone"], episodes={"fc": 2, "wesl": 3},
+                         noise="uniform", noise_level=4.0, task_options={"fc": {"offset": "random"}})
+    assert rerun.evaluated == 0  # the flags asked for exactly what was there
+    assert repeat_flags(run_copy / "nowhere", {}) == []

@@ -30,6 +30,9 @@ class Remedies:
     folder: str = "RUN"
     play: bool = False
     retention_view: str | None = None
+    evaluate_flags: tuple[str, ...] = ()
+    """The ``conbots evaluate`` flags that repeat the folder's recorded evaluations
+    (:func:`conbots_cli.evaluation.recorded.repeat_flags`)."""
 
     def add_views(self, names: Sequence[str]) -> str:
         """How to add the views ``names`` (view names, e.g. ``["skill-alone"]``), as a clause."""
@@ -51,8 +54,10 @@ class Remedies:
         return f"run `conbots evaluate {self.folder}` (every view by default) and report again"
 
     def score_every_unit(self) -> str:
-        """How to score the snapshots of every game unit of a run evaluated at some, as a clause."""
-        return f"`conbots evaluate {self.folder}` scores the others (finished evaluations are kept)"
+        """How to score the snapshots of every game unit of a run evaluated at some, as a clause
+        (with the flags of its recorded evaluations, so ``evaluate`` takes the same settings)."""
+        command = " ".join(["conbots evaluate", self.folder, *(shlex.quote(word) for word in self.evaluate_flags)])
+        return f"`{command}` scores the others (finished evaluations are kept)"
 
     def add_references(self) -> str:
         """How to add the reference lines of a view, as a clause."""
@@ -74,7 +79,9 @@ def remedies_for(root: Any, manifest: Mapping[str, Any]) -> Remedies:
     if isinstance(play, Mapping):
         hidden = play.get("retention_teacher", "hidden") == "hidden"
         return Remedies(folder, True, SKILL_ALONE.name if hidden else WITH_DEMONSTRATION.name)
-    return Remedies(folder)
+    from conbots_cli.evaluation.recorded import repeat_flags
+
+    return Remedies(folder, evaluate_flags=tuple(repeat_flags(root, manifest)))
 
 
 __all__ = ["GENERIC", "Remedies", "remedies_for"]
