@@ -95,9 +95,11 @@ class Cluster:
 
     def alive_nodes(self) -> int:
         script = ("import ray; ray.init(address=%r, log_to_driver=False); "
-                  "print(sum(1 for n in ray.nodes() if n['Alive']))" % self.address)
+                  "print('alive nodes:', sum(1 for n in ray.nodes() if n['Alive']))" % self.address)
         done = subprocess.run([sys.executable, "-c", script], env=environment(), capture_output=True, text=True, timeout=120)
-        return int(done.stdout.strip().splitlines()[-1]) if done.returncode == 0 and done.stdout.strip() else 0
+        # Ray prints its own lines too (e.g. "raylet has lagging heartbeats"), even after ours
+        counts = [line.split(":", 1)[1] for line in done.stdout.splitlines() if line.startswith("alive nodes:")]
+        return int(counts[-1]) if done.returncode == 0 and counts else 0
 
     def wait_for_nodes(self, count: int, timeout: float = 120) -> None:
         deadline = time.monotonic() + timeout
