@@ -9,9 +9,9 @@ commented example.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
-from pydantic import Field, field_validator
+from pydantic import BeforeValidator, Field, field_validator
 
 from conbots_cli.board.config import NoiseName, TaskOptions
 from conbots_cli.errors import ConbotsError
@@ -40,6 +40,11 @@ def parse_units(value: Any) -> tuple[int, ...] | None:
     return tuple(sorted(units)) or None
 
 
+GameUnits = Annotated[tuple[int, ...] | None, BeforeValidator(parse_units)]
+"""Game units whose snapshots are scored: ``"4,5"`` (as ``--score-units`` takes), a number or a
+list → sorted distinct units ≥ 0; ``None`` (every snapshot)."""
+
+
 class EvaluationNoise(StrictModel):
     """The learner's visual noise while evaluated; a field left out keeps the run's."""
 
@@ -55,9 +60,7 @@ class EvaluateConfig(StrictModel):
     episodes: int | dict[str, int] | None = Field(
         None, description="episodes per task: one count for every task, or a table per task (default: each task's set)"
     )
-    units: tuple[int, ...] | None = Field(
-        None, description="game units whose snapshots are scored (default: every snapshot of the run)"
-    )
+    units: GameUnits = Field(None, description="game units whose snapshots are scored (default: every snapshot of the run)")
     noise: EvaluationNoise = Field(default_factory=EvaluationNoise)
     seed: Seed = Field(0, description="evaluation seed: the episode set and its noise")
     teacher: str | None = Field(None, description="the run's teacher file, if it moved (its checksum must match)")
@@ -82,12 +85,6 @@ class EvaluateConfig(StrictModel):
             raise ValueError(str(exc)) from None
         return tuple(view.name for view in chosen)
 
-    @field_validator("units", mode="before")
-    @classmethod
-    def _unit_list(cls, value: Any) -> Any:
-        """``"4,5"`` (a comma list, as ``--score-units`` takes) or a list → sorted distinct units ≥ 0."""
-        return parse_units(value)
-
     @field_validator("episodes")
     @classmethod
     def _positive_counts(cls, value: int | dict[str, int] | None) -> int | dict[str, int] | None:
@@ -99,4 +96,4 @@ class EvaluateConfig(StrictModel):
         return value
 
 
-__all__ = ["EvaluateConfig", "EvaluationNoise", "parse_units"]
+__all__ = ["EvaluateConfig", "EvaluationNoise", "GameUnits", "parse_units"]

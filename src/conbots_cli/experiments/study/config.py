@@ -34,6 +34,7 @@ from typing import Any, Literal
 from pydantic import Field, ValidationError, field_validator, model_validator
 
 from conbots_cli.errors import ConbotsError
+from conbots_cli.evaluation.config import GameUnits
 from conbots_cli.evaluation.views import VIEWS
 from conbots_cli.runtime.config import Seed, StrictModel, describe_validation_error
 from conbots_cli.runtime.io import read_config_file
@@ -91,16 +92,9 @@ class EvaluateSpec(StrictModel):
         return value
     seed: Seed = 0
     task_options: dict[str, dict[str, Any]] = Field(default_factory=dict)
-    units: tuple[int, ...] | None = Field(
+    units: GameUnits = Field(
         None, description="game units whose snapshots are scored (default: every snapshot; the findings then cover these only)"
     )
-
-    @field_validator("units", mode="before")
-    @classmethod
-    def _unit_list(cls, value: Any) -> Any:
-        from conbots_cli.evaluation.config import parse_units
-
-        return parse_units(value)
 
     @field_validator("views")
     @classmethod
