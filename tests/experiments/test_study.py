@@ -406,3 +406,16 @@ def test_ray_on_a_cluster_gets_no_worker_count_unless_one_is_given(extra, worker
                  *extra]) == 2
     assert "stop here" in capsys.readouterr().err
     assert seen["name"] == "ray" and seen["workers"] == workers and seen["address"] == "127.0.0.1:1"
+
+
+def test_the_findings_say_which_units_their_areas_run_over() -> None:
+    from conbots_cli.experiments.study.findings import _units_sentence
+
+    def findings(spans: list[list[int]], named: list[int] | None) -> dict[str, object]:
+        return {"scored_units": named, "rows": [{"effect": {"units": span}} for span in spans] + [{"effect": None}]}
+
+    assert _units_sentence(findings([[1, 5], [1, 5]], None)) == " The areas and means run over game units 1..5."
+    assert _units_sentence(findings([[4, 5]], [4, 5])) == " The areas and means run over game units 4..5 (the study's `[evaluate] units`)."
+    assert "are 4, 5: the cells hold scores of other units" in _units_sentence(findings([[1, 5]], [4, 5]))
+    assert "each cell's scored units" in _units_sentence(findings([[1, 5], [4, 5]], None))
+    assert _units_sentence(findings([], None)) == ""

@@ -207,6 +207,24 @@ def forest_figure(findings: Mapping[str, Any]) -> Any:
     return fig
 
 
+def _units_sentence(findings: Mapping[str, Any]) -> str:
+    """Which game units the rows' areas and means run over, from the rows themselves (a study
+    folder evaluated before its ``[evaluate] units`` were set holds more units than it names)."""
+    spans = sorted({tuple(r["effect"]["units"]) for r in findings["rows"] if r["effect"] and r["effect"].get("units")})
+    if len(spans) == 1:
+        first, last = spans[0]
+        named = findings.get("scored_units")
+        if not named:
+            note = ""
+        elif (first, last) == (min(named), max(named)):
+            note = " (the study's `[evaluate] units`)"
+        else:
+            note = (f" (the study's `[evaluate] units` are {', '.join(map(str, named))}: the cells hold scores of other "
+                    "units from an earlier evaluation)")
+        return f" The areas and means run over game units {first}..{last}{note}."
+    return " The areas and means run over each cell's scored units (`units` of each row in findings.json)." if spans else ""
+
+
 def blocks(findings: Mapping[str, Any], figure: str | None) -> list[Any]:
     """The findings document (the report's blocks)."""
     from conbots_cli.reporting.document import Bullets, Heading, Image, Para, Table
@@ -217,9 +235,7 @@ def blocks(findings: Mapping[str, Any], figure: str | None) -> list[Any]:
         Para(f"One row per cell and task. Views: *did it learn* and *the teacher's effect* are the "
              f"**{EFFECT_VIEW}** view (no spring, teacher hidden); *reliance* is **{RELIANCE_VIEW}**. "
              f"The effect's p is adjusted across the {len(rows)} rows by {findings['correction']['name']}; "
-             f"the direction follows the adjusted p (α = {ALPHA})."
-             + (f" Every cell is scored at game units {', '.join(map(str, findings['scored_units']))} only (the study's "
-                "`[evaluate] units`): the areas and means run over those units." if findings.get("scored_units") else "")),
+             f"the direction follows the adjusted p (α = {ALPHA})." + _units_sentence(findings)),
         Table(header, tuple(rows), f"effect: {EFFECT_NAME}; reliance: {RELIANCE_NAME}"),
     ]
     if figure is not None:
