@@ -183,6 +183,7 @@ def forest_figure(findings: Mapping[str, Any]) -> Any:
     """One line per row: the teacher's effect (H2 area, skill alone) with its 95 % CI; filled
     markers where the adjusted p < α."""
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     from matplotlib import pyplot as plt
@@ -200,8 +201,9 @@ def forest_figure(findings: Mapping[str, Any]) -> Any:
     ax.axvline(0.0, color="0.6", linestyle="--", linewidth=1)
     ax.set_yticks(range(len(rows)))
     ax.set_yticklabels([f"{r['cell']} · {r['task']}" for r in reversed(rows)], fontsize=8)
-    ax.set_xlabel("connected − alone area under the similarity curve (similarity × units), skill alone")
-    ax.set_title(f"{findings['study']}: the teacher's effect per cell (95 % CI; filled: "
+    ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(5))  # long cell labels leave a narrow axis
+    ax.set_xlabel("connected − alone area under the similarity curve\n(similarity × units), skill alone", fontsize=9)
+    fig.suptitle(f"{findings['study']}: the teacher's effect per cell\n(95 % CI; filled: "
                  f"{findings['correction']['method']}-adjusted p < {ALPHA})", fontsize=9)
     fig.tight_layout()
     return fig
