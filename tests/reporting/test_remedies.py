@@ -17,6 +17,11 @@ def test_a_learner_run_gets_evaluate_with_its_own_path():
     assert "`conbots evaluate 'runs/my run'` (every view by default)" in no_retention(remedies)
     assert "rerun `conbots evaluate 'runs/my run'` to add them" in remedies.add_references()
     assert "conbots evaluate RUN --view with-demonstration" in GENERIC.add_views(["with-demonstration"])
+    recorded = remedies_for(Path("r"), {})
+    recorded = type(recorded)(recorded.folder, evaluate_flags=("--view", "under-guidance", "--episodes", "fc=2"))
+    assert recorded.add_views(["skill-alone"]).startswith("add it with `conbots evaluate r --view skill-alone --episodes fc=2`")
+    assert "run `conbots evaluate r --episodes fc=2` (every view by default)" in recorded.rerun_evaluation()
+    assert "rerun `conbots evaluate r --view under-guidance --episodes fc=2` to add them" in recorded.add_references()
 
 
 def test_a_play_folder_is_told_its_protocol_not_evaluate():
@@ -38,9 +43,9 @@ def test_a_report_without_skill_alone_names_a_command_that_works(tmp_path, capsy
     assert main(["evaluate", str(run), "--view", "with-demonstration,under-guidance", "--episodes", "2"]) == 0
     assert main(["report", str(run)]) == 0
     text = (run / "report" / "report.md").read_text(encoding="utf-8")
-    command = f"conbots evaluate {run} --view skill-alone"
+    command = f"conbots evaluate {run} --view skill-alone --episodes fc=2"  # the recorded evaluations' episodes
     assert command in text and "conbots evaluate RUN" not in text
-    assert main(command.split()[1:] + ["--episodes", "2"]) == 0
+    assert main(command.split()[1:]) == 0
     assert main(["report", str(run)]) == 0
     assert "**Not run.**" not in (run / "report" / "report.md").read_text(encoding="utf-8")
     capsys.readouterr()

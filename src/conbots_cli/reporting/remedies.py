@@ -34,6 +34,18 @@ class Remedies:
     """The ``conbots evaluate`` flags that repeat the folder's recorded evaluations
     (:func:`conbots_cli.evaluation.recorded.repeat_flags`)."""
 
+    def command(self, views: Sequence[str] | None = None) -> str:
+        """``conbots evaluate FOLDER`` with the flags of the folder's recorded evaluations, so that
+        ``evaluate`` takes the same settings; ``views``: ``--view`` flags instead of the recorded ones
+        (``[]``: none, every view by default)."""
+        words = list(self.evaluate_flags)
+        if views is not None:
+            if "--view" in words:
+                at = words.index("--view")
+                del words[at:at + 2]
+            words = [word for name in views for word in ("--view", name)] + words
+        return " ".join(["conbots evaluate", self.folder, *(shlex.quote(word) for word in words)])
+
     def add_views(self, names: Sequence[str]) -> str:
         """How to add the views ``names`` (view names, e.g. ``["skill-alone"]``), as a clause."""
         titles = " and ".join(view_named(name).title.lower() for name in names) or "missing"
@@ -44,27 +56,25 @@ class Remedies:
                    if retention else "new sessions")
             return (f"this play folder's retention trials were played in {played}, fixed for the sessions already "
                     f"played; the {titles} view needs {how}")
-        flags = " ".join(f"--view {name}" for name in names)
-        return f"add it with `conbots evaluate {self.folder} {flags}` (finished evaluations are kept) and report again"
+        return f"add it with `{self.command(names)}` (finished evaluations are kept) and report again"
 
     def rerun_evaluation(self) -> str:
         """How to score a folder that holds only the under-guidance view, as a clause."""
         if self.play:
             return "this play folder holds practice trials only: play the sessions to their retention trials"
-        return f"run `conbots evaluate {self.folder}` (every view by default) and report again"
+        return f"run `{self.command([])}` (every view by default) and report again"
 
     def score_every_unit(self) -> str:
         """How to score the snapshots of every game unit of a run evaluated at some, as a clause
         (with the flags of its recorded evaluations, so ``evaluate`` takes the same settings)."""
-        command = " ".join(["conbots evaluate", self.folder, *(shlex.quote(word) for word in self.evaluate_flags)])
-        return f"`{command}` scores the others (finished evaluations are kept)"
+        return f"`{self.command()}` scores the others (finished evaluations are kept)"
 
     def add_references(self) -> str:
         """How to add the reference lines of a view, as a clause."""
         if self.play:
             return ("`conbots play` writes them in learner mode when a session starts (pair-mode folders have none); "
                     "no command adds them to sessions already played")
-        return (f"rerun `conbots evaluate {self.folder}` to add them (finished snapshot evaluations are kept)")
+        return f"rerun `{self.command()}` to add them (finished snapshot evaluations are kept)"
 
 
 GENERIC = Remedies()
